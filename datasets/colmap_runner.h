@@ -1,0 +1,70 @@
+#pragma once
+// Runs the `colmap` program (SPEC section 3.3): feature_extractor (single camera, CPU SIFT),
+// exhaustive_matcher (guided matching), mapper; reads the model and writes sparse/0,
+// poses_bounds.npy and transforms.json into the scene folder. The GPU option names changed in
+// COLMAP 3.13 (SiftExtraction.use_gpu -> FeatureExtraction.use_gpu, SiftMatching.use_gpu ->
+// FeatureMatching.use_gpu, SiftMatching.guided_matching -> FeatureMatching.guided_matching);
+// the version is detected and the right names are passed.
+
+#include <string>
+#include <vector>
+
+#include "core/scene.h"
+#include "datasets/sim3_alignment.h"
+
+namespace wsnerf {
+
+struct ColmapVersion {
+  int major = 0, minor = 0, patch = 0;
+  std::string text;  // first line of `colmap help`
+  bool AtLeast(int maj, int min) const { return major > maj || (major == maj && minor >= min); }
+};
+// Runs `<exe> help`; UserError (exit 2) when the program cannot be run.
+ColmapVersion DetectColmapVersion(const std::string& exe);
+
+// Option names for the detected version.
+struct ColmapOptionNames {
+  std::string extraction_use_gpu, matching_use_gpu, guided_matching;
+};
+ColmapOptionNames ColmapOptionNamesFor(const ColmapVersion& version);
+
+struct ColmapRunOptions {
+  std::string colmap_exe = "colmap";  // program name or path
+  // "blurry": poses from the blurry training views blur/ (Deblur-NeRF real) plus nv/ when
+  // include_nv; "deblurred+nv": from deblurred_dir (one image per training view, same stems)
+  // plus the sharp test views nv/ (DeepDeblurRF).
+  std::string mode = "blurry";
+  std::string deblurred_dir;          // for mode deblurred+nv
+  bool include_nv = true;             // mode blurry: also register the nv/ views
+  std::string camera_model = "SIMPLE_PINHOLE";  // or "PINHOLE"
+  bool use_gpu = false;
+  int num_threads = -1;               // -1 = colmap default
+  int max_image_size = 0;             // 0 = colmap default
+  std::string workspace;              // default DIR/colmap_work
+  bool write_outputs = true;          // sparse/0, poses_bounds.npy, transforms.json into DIR
+  bool quiet = true;                  // colmap's own output goes to workspace/colmap_log.txt
+  void Check() const;
+};
+
+struct ColmapRunResult {
+  ColmapVersion version;
+  std::vector<std::string> image_names;      // all images given to colmap (sorted)
+  std::vector<std::string> registered;       // names that registered
+  std::vector<std::string> failed;           // names that did not
+  Scene scene;                               // registered views only, estimated poses
+  std::string sparse_dir;                    // model that was read
+  double seconds = 0;
+};
+// dir is a BlurRF or LLFF scene folder. UserError if colmap is missing or no model results.
+ColmapRunResult RunColmap(const std::string& dir, const ColmapRunOptions& options);
+
+// Aligns the estimated views to gt views by name (views missing from either side skipped).
+struct GtComparison {
+  Sim3 gt_from_estimate;
+  PoseErrors all, train, test;  // over matched views, blurry training ones, sharp test ones
+  std::vector<std::string> matched;
+};
+GtComparison CompareToGroundTruth(const Scene& estimate, const Scene& gt,
+                                  const Sim3AlignmentOptions& options = {});
+
+}  // namespace wsnerf
