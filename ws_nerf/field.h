@@ -1,0 +1,87 @@
+#pragma once
+// The radiance field: world position -> contraction -> hash-grid encoding (fused kernel) ->
+// density MLP (sigma and geometry features) -> color MLP over [geometry features, spherical
+// harmonics of the view direction] -> linear radiance in [0,1] (sigmoid). The design follows
+// instant-ngp / nerfacc's ngp.py (notes/architectures.md 5), sized for CPUs.
+//
+// Gradients flow to all parameters and to the input positions and directions (the trainer
+// optimizes camera poses through the rays).
+
+#include "ws_nerf/contraction.h"
+#include "ws_nerf/hash_encoding.h"
+
+#include <ATen/ATen.h>
+#include <torch/nn/module.h>
+#include <torch/nn/modules/linear.h>
+
+#include <string>
+#include <vector>
+
+namespace wsnerf {
+
+struct FieldOptions {
+  // Hash grid (tcnn semantics). CPU presets use a smaller table (log2 14-17).
+  HashEncodingOptions encoding;
+  // World -> unit cube mapping (recorded in the config).
+  ContractionOptions contraction;
+  // Geometry features passed from the density MLP to the color MLP (density MLP outputs
+  // 1 + geo_features values).
+  int geo_features = 15;
+  // Density MLP: hidden width and number of hidden layers (ReLU).
+  int density_hidden_width = 64;
+  int density_hidden_layers = 1;
+  // Color MLP: hidden width and number of hidden layers (ReLU), sigmoid output.
+  int color_hidden_width = 64;
+  int color_hidden_layers = 2;
+  // Degree of the spherical harmonics of the view direction (4 = 16 coefficients), 1..5.
+  int sh_degree = 4;
+  // Density activation: "trunc_exp" (exp, gradient clamped at 15, as instant-ngp) or "softplus".
+  std::string density_activation = "trunc_exp";
+  // Added to the raw density output before the activation (nerfacc ngp.py uses -1).
+  double density_bias = -1.0;
+
+  void Check() const;
+};
+
+struct FieldOutput {
+  at::Tensor sigma;  // [N] volume density (world units^-1), >= 0
+  at::Tensor rgb;    // [N,3] linear radiance in [0,1]
+};
+
+class RadianceField : public torch::nn::Module {
+ public:
+  explicit RadianceField(const FieldOptions& options);
+
+  // positions [N,3] world, directions [N,3] (any length; normalized here).
+  FieldOutput Query(const at::Tensor& positions, const at::Tensor& directions);
+  // Packed form used by the renderer: one direction per ray, sample i belongs to ray
+  // ray_indices[i] (int64 [M]). The SH encoding runs per ray, then is gathered per sample.
+  FieldOutput QueryPacked(const at::Tensor& positions, const at::Tensor& ray_directions,
+                          const at::Tensor& ray_indices);
+  // Density only (occupancy-grid updates). positions [N,3] world -> [N].
+  at::Tensor QueryDensity(const at::Tensor& positions);
+  // Same from unit-cube coordinates (no contraction; the occupancy grid evaluates cells).
+  at::Tensor QueryDensityUnit(const at::Tensor& unit_positions);
+
+  // Parameter groups: the hash table(s), and all MLP weights and biases. The trainer gives them
+  // different learning rates. Together they are exactly parameters().
+  std::vector<at::Tensor> GridParameters() const;
+  std::vector<at::Tensor> MlpParameters() const;
+
+  const FieldOptions& options() const { return options_; }
+  const HashGridLayout& layout() const { return layout_; }
+
+ private:
+  // Shared trunk: unit positions -> raw density MLP output [N, 1 + geo_features].
+  at::Tensor DensityTrunk(const at::Tensor& unit_positions);
+  at::Tensor Activate(const at::Tensor& raw_density) const;
+  at::Tensor ColorHead(const at::Tensor& trunk_out, const at::Tensor& sh);
+
+  FieldOptions options_;
+  HashGridLayout layout_;
+  at::Tensor table_;  // registered as "hash_table"
+  std::vector<torch::nn::Linear> density_layers_;
+  std::vector<torch::nn::Linear> color_layers_;
+};
+
+}  // namespace wsnerf
