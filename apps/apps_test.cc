@@ -1,0 +1,72 @@
+// End-to-end checks of the wsnerf executable's command-line contract (SPEC section 9).
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <string>
+
+namespace {
+
+struct Result {
+  int exit_code;
+  std::string output;
+};
+
+Result RunWsnerf(const std::string& args) {
+  const std::string command = std::string(WSNERF_EXE) + " " + args + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  std::string output;
+  std::array<char, 4096> buffer{};
+  size_t n;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) output.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
+TEST(WsnerfCliTest, HelpListsBuiltSubcommands) {
+  Result r = RunWsnerf("help");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.output.find("version"), std::string::npos);
+  EXPECT_NE(r.output.find("quick"), std::string::npos);
+  EXPECT_EQ(RunWsnerf("--help").exit_code, 0);
+}
+
+TEST(WsnerfCliTest, VersionReportsLibrariesAndBlas) {
+  Result r = RunWsnerf("version");
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* key : {"libtorch", "BLAS", "OpenCV", "OpenImageIO", "Ceres", "colmap", "threads"})
+    EXPECT_NE(r.output.find(key), std::string::npos) << key;
+  EXPECT_NE(r.output.find("1.13"), std::string::npos);
+  Result json = RunWsnerf("version --json");
+  EXPECT_EQ(json.exit_code, 0);
+  EXPECT_NE(json.output.find("\"blas\""), std::string::npos);
+}
+
+TEST(WsnerfCliTest, UnknownSubcommandsAndOptionsExitTwo) {
+  Result r = RunWsnerf("frobnicate");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("unknown subcommand 'frobnicate'"), std::string::npos);
+  EXPECT_EQ(RunWsnerf("version --no-such-option").exit_code, 2);
+  EXPECT_EQ(RunWsnerf("").exit_code, 2);
+  EXPECT_EQ(RunWsnerf("help frobnicate").exit_code, 2);
+}
+
+TEST(WsnerfCliTest, EverySubcommandHasHelp) {
+  Result list = RunWsnerf("help");
+  for (const char* name : {"version", "models", "quick"}) {
+    Result r = RunWsnerf(std::string(name) + " --help");
+    EXPECT_EQ(r.exit_code, 0) << name;
+    EXPECT_NE(r.output.find("Usage"), std::string::npos) << name << ": " << r.output;
+  }
+}
+
+TEST(WsnerfCliTest, ModelsRejectsAMissingFolder) {
+  EXPECT_EQ(RunWsnerf("models --models /nonexistent/dir").exit_code, 2);
+  Result r = RunWsnerf("models");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.output.find("lpips_alex.safetensors"), std::string::npos);
+}
+
+}  // namespace

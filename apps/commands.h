@@ -1,0 +1,25 @@
+#pragma once
+// The table of `wsnerf` subcommands. Each subcommand lives in <name>_command.cc, parses its own
+// options with CLI11 (see cli.h) and calls library code; main() only dispatches.
+
+#include <string>
+#include <vector>
+
+namespace wsnerf {
+
+struct Command {
+  const char* name;
+  const char* summary;
+  int (*run)(int argc, char** argv);  // argv[0] is "wsnerf <name>"
+};
+
+// Subcommands that are built, in the order of SPEC section 9.
+const std::vector<Command>& Commands();
+const Command* FindCommand(const std::string& name);
+
+int RunHelpCommand(int argc, char** argv);
+int RunVersionCommand(int argc, char** argv);
+int RunModelsCommand(int argc, char** argv);
+int RunQuickCommand(int argc, char** argv);
+
+}  // namespace wsnerf

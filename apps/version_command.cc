@@ -1,0 +1,70 @@
+#include <OpenImageIO/oiioversion.h>
+#include <ceres/version.h>
+#include <opencv2/core/version.hpp>
+
+#include <array>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "apps/cli.h"
+#include "apps/commands.h"
+#include "core/environment.h"
+
+namespace wsnerf {
+namespace {
+
+// First line printed by `colmap help`, or "" when the program is not on PATH.
+std::string ColmapVersion() {
+  std::unique_ptr<FILE, decltype(&pclose)> pipe(
+      popen("QT_QPA_PLATFORM=offscreen colmap help 2>/dev/null", "r"), pclose);
+  if (!pipe) return "";
+  std::array<char, 512> line{};
+  std::string out;
+  while (fgets(line.data(), line.size(), pipe.get()) != nullptr) {
+    std::string s = line.data();
+    if (s.find("COLMAP") != std::string::npos) {
+      while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
+      out = s;
+      break;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+int RunVersionCommand(int argc, char** argv) {
+  CLI::App app("Print the versions of wsnerf and of the libraries it runs on", argv[0]);
+  bool json = false;
+  app.add_flag("--json", json, "Print one JSON object instead of text");
+  return ParseAndRun(app, argc, argv, [&] {
+    const std::string colmap = ColmapVersion();
+    Json info = EnvironmentJson("cpu");
+    info["opencv"] = CV_VERSION;
+    info["openimageio"] = OIIO_VERSION_STRING;
+    info["ceres"] = CERES_VERSION_STRING;
+    info["colmap"] = colmap.empty() ? "not found" : colmap;
+#if defined(WSNERF_HAVE_CUDA)
+    info["cuda_build"] = true;
+#else
+    info["cuda_build"] = false;
+#endif
+    if (json) {
+      std::printf("%s\n", info.dump(2).c_str());
+      return kExitOk;
+    }
+    std::printf("wsnerf %s (git %s)\n", ProjectVersion().c_str(), GitCommit().c_str());
+    std::printf("  libtorch     %s\n", LibtorchVersion().c_str());
+    std::printf("  BLAS         %s\n", BlasLibrary().c_str());
+    std::printf("  OpenCV       %s\n", CV_VERSION);
+    std::printf("  OpenImageIO  %s\n", OIIO_VERSION_STRING);
+    std::printf("  Ceres        %s\n", CERES_VERSION_STRING);
+    std::printf("  colmap       %s\n", colmap.empty() ? "not found on PATH" : colmap.c_str());
+    std::printf("  threads      %d\n", NumThreads());
+    std::printf("  device       cpu\n");
+    return kExitOk;
+  });
+}
+
+}  // namespace wsnerf

@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages wsnerf needs. Idempotent: does nothing when all are present.
+# Run as root (apt). Nothing besides Debian packages is ever downloaded.
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake pkg-config git
+  libtorch-dev                # tensors, autograd, networks (CPU build of libtorch 1.13.1)
+  libopenblas0-pthread        # makes libtorch's BLAS OpenBLAS instead of ATLAS (~4x faster GEMM)
+  libopencv-dev               # image processing, resizing, demosaic, dnn (ONNX) for ARNIQA
+  libopenimageio-dev          # image files: PNG/JPEG/BMP/TIFF/EXR
+  colmap                      # pose preprocessing (the colmap program)
+  libceres-dev                # robust Sim(3) alignment
+  libeigen3-dev               # small linear algebra
+  nlohmann-json3-dev          # configs, results, telemetry
+  libgtest-dev libgmock-dev   # tests
+  libbenchmark-dev            # micro-benchmarks
+  libcli11-dev                # command-line parsing
+  libmatio-dev                # MATLAB .mat files (NIQE pristine model)
+  libssl-dev                  # sha256 (OpenSSL libcrypto)
+  libfmt-dev                  # formatted output
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install_deps: all ${#PACKAGES[@]} packages present"
+else
+  if [ "$(id -u)" -ne 0 ]; then
+    echo "install_deps: missing packages: ${missing[*]}" >&2
+    echo "install_deps: run as root (e.g. sudo bash ci/install_deps.sh) to install them" >&2
+    exit 2
+  fi
+  echo "install_deps: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# libtorch resolves libblas.so.3 through Debian alternatives; pick OpenBLAS when ATLAS or the
+# reference BLAS would otherwise win.
+if [ "$(id -u)" -eq 0 ]; then
+  arch_dir="/usr/lib/$(dpkg-architecture -qDEB_HOST_MULTIARCH 2>/dev/null || echo x86_64-linux-gnu)"
+  for lib in libblas.so.3 liblapack.so.3; do
+    cand="${arch_dir}/openblas-pthread/${lib}"
+    if [ -e "$cand" ]; then
+      cur=$(update-alternatives --query "${lib}-$(basename "$arch_dir")" 2>/dev/null | awk '/^Value:/{print $2}')
+      if [ "$cur" != "$cand" ]; then
+        update-alternatives --set "${lib}-$(basename "$arch_dir")" "$cand" >/dev/null 2>&1 || true
+      fi
+    fi
+  done
+fi

@@ -1,0 +1,58 @@
+set(WSNERF_SHARED_DATA_DEFAULT "${CMAKE_SOURCE_DIR}/../shared/data"
+    CACHE PATH "Reference data folder the tests read (never copied into the repository)")
+
+# Compile options for project code: warnings on, sanitizers when asked.
+function(wsnerf_target_options target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra)
+  if(WSNERF_SANITIZE)
+    target_compile_options(${target} PRIVATE -fsanitize=${WSNERF_SANITIZE} -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=${WSNERF_SANITIZE})
+  endif()
+endfunction()
+
+# wsnerf_library(NAME SOURCES ... DEPS ...): one library target per source folder.
+function(wsnerf_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SOURCES})
+  target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR})
+  target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  wsnerf_target_options(${name})
+  if(WSNERF_SANITIZE)
+    target_link_options(${name} PUBLIC -fsanitize=${WSNERF_SANITIZE})
+  endif()
+endfunction()
+
+# wsnerf_test(NAME SOURCES ... DEPS ... LABELS ... [TIMEOUT s]): a GoogleTest binary whose
+# cases are registered one by one in CTest with the given labels.
+function(wsnerf_test name)
+  if(NOT WSNERF_WITH_TESTS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+      WSNERF_SHARED_DATA_DEFAULT="${WSNERF_SHARED_DATA_DEFAULT}"
+      WSNERF_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+      WSNERF_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  wsnerf_target_options(${name})
+  gtest_discover_tests(${name}
+      DISCOVERY_MODE PRE_TEST
+      DISCOVERY_TIMEOUT 60
+      PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT})
+endfunction()
+
+# wsnerf_benchmark(NAME SOURCES ... DEPS ...): a Google Benchmark program (not a test).
+function(wsnerf_benchmark name)
+  if(NOT WSNERF_WITH_BENCHMARKS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark)
+  wsnerf_target_options(${name})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+endfunction()

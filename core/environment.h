@@ -1,0 +1,18 @@
+#pragma once
+// What the program runs on: versions of the libraries, BLAS in use, threads, device, git commit.
+
+#include <string>
+
+#include "core/json_config.h"
+
+namespace wsnerf {
+
+std::string ProjectVersion();
+std::string GitCommit();           // from the build, "unknown" outside a git checkout
+std::string LibtorchVersion();
+std::string BlasLibrary();         // resolved libblas.so.3 path, e.g. ".../openblas-pthread/..."
+int NumThreads();
+// Environment block of results.json.
+Json EnvironmentJson(const std::string& device);
+
+}  // namespace wsnerf
