@@ -1,0 +1,79 @@
+#include "ws_nerf/checkpoint.h"
+
+#include <torch/optim/optimizer.h>
+#include <torch/serialize/input-archive.h>
+#include <torch/serialize/output-archive.h>
+
+#include <cstring>
+#include <filesystem>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+
+namespace wsnerf {
+
+at::Tensor StringToTensor(const std::string& s) {
+  at::Tensor t = at::empty({static_cast<int64_t>(s.size())}, at::kByte);
+  if (!s.empty()) std::memcpy(t.data_ptr<uint8_t>(), s.data(), s.size());
+  return t;
+}
+
+std::string TensorToString(const at::Tensor& t) {
+  at::Tensor c = t.to(at::kByte).contiguous();
+  return std::string(reinterpret_cast<const char*>(c.data_ptr<uint8_t>()),
+                     static_cast<size_t>(c.numel()));
+}
+
+void SaveCheckpoint(const std::string& path, const CheckpointData& data,
+                    const torch::optim::Optimizer* optimizer) {
+  torch::serialize::OutputArchive archive;
+  archive.write("step", at::full({1}, data.step, at::kLong));
+  Json names = Json::array();
+  for (const auto& [name, tensor] : data.tensors) {
+    names.push_back(name);
+    archive.write("t." + name, tensor.detach().to(at::kCPU).contiguous());
+  }
+  Json meta = data.meta;
+  meta["tensor_names"] = names;
+  archive.write("meta", StringToTensor(meta.dump()));
+  if (optimizer != nullptr) {
+    torch::serialize::OutputArchive opt;
+    optimizer->save(opt);
+    archive.write("optimizer", opt);
+  }
+  std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty()) CreateDirectories(parent.string());
+  WriteFileAtomicWith(path, [&](const std::string& temp) { archive.save_to(temp); });
+}
+
+CheckpointData LoadCheckpoint(const std::string& path, torch::optim::Optimizer* optimizer) {
+  WSNERF_FILE_CHECK(std::filesystem::exists(path), path, "checkpoint not found");
+  CheckpointData data;
+  try {
+    torch::serialize::InputArchive archive;
+    archive.load_from(path);
+    at::Tensor step, meta;
+    archive.read("step", step);
+    archive.read("meta", meta);
+    data.step = step.item<int64_t>();
+    data.meta = Json::parse(TensorToString(meta));
+    for (const auto& name : data.meta.at("tensor_names")) {
+      at::Tensor t;
+      archive.read("t." + name.get<std::string>(), t);
+      data.tensors[name.get<std::string>()] = t;
+    }
+    data.meta.erase("tensor_names");
+    if (optimizer != nullptr) {
+      torch::serialize::InputArchive opt;
+      archive.read("optimizer", opt);
+      optimizer->load(opt);
+    }
+  } catch (const UserError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw FileError(path, std::string("corrupt checkpoint: ") + e.what());
+  }
+  return data;
+}
+
+}  // namespace wsnerf

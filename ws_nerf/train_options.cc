@@ -1,0 +1,217 @@
+#include "ws_nerf/train_options.h"
+
+#include <cmath>
+
+#include "core/error.h"
+
+namespace wsnerf {
+namespace {
+
+void CheckPositive(double v, const char* name) {
+  WSNERF_USER_CHECK(std::isfinite(v) && v > 0, "trainer.", name, " must be > 0, got ", v);
+}
+
+Json ToJson(const std::array<double, 3>& a) { return Json::array({a[0], a[1], a[2]}); }
+
+void ReadArray3(JsonObjectReader& reader, const std::string& key, std::array<double, 3>* out) {
+  std::vector<double> v(out->begin(), out->end());
+  reader.Read(key, &v);
+  WSNERF_USER_CHECK(v.size() == 3, reader.context(), ": '", key, "' needs 3 numbers");
+  for (int i = 0; i < 3; ++i) (*out)[i] = v[i];
+}
+
+}  // namespace
+
+void TrainerOptions::Check() const {
+  WSNERF_USER_CHECK(iterations >= 1, "trainer.iterations must be >= 1, got ", iterations);
+  sampler.Check();
+  field.Check();
+  render.Check();
+  occupancy.Check();
+  trajectory.Check();
+  WSNERF_USER_CHECK(training_images == "blurry" || training_images == "sharp",
+                    "trainer.training_images must be 'blurry' or 'sharp', got '",
+                    training_images, "'");
+  WSNERF_USER_CHECK(eval_samples_per_ray >= 0, "trainer.eval_samples_per_ray must be >= 0");
+  CheckPositive(lr_mlp_init, "lr_mlp_init");
+  CheckPositive(lr_mlp_final, "lr_mlp_final");
+  CheckPositive(lr_grid_init, "lr_grid_init");
+  CheckPositive(lr_grid_final, "lr_grid_final");
+  CheckPositive(lr_pose_init, "lr_pose_init");
+  CheckPositive(lr_pose_final, "lr_pose_final");
+  WSNERF_USER_CHECK(adam_beta1 >= 0 && adam_beta1 < 1 && adam_beta2 >= 0 && adam_beta2 < 1,
+                    "trainer.adam_beta1/2 must be in [0, 1)");
+  CheckPositive(adam_eps, "adam_eps");
+  WSNERF_USER_CHECK(trajectory_reg_weight >= 0, "trainer.trajectory_reg_weight must be >= 0");
+  WSNERF_USER_CHECK(checkpoint_every >= 0 && log_every >= 1 && probe_every >= 0 &&
+                        param_check_every >= 1,
+                    "trainer: checkpoint_every/probe_every must be >= 0, log_every and "
+                    "param_check_every >= 1");
+  WSNERF_USER_CHECK(device == "cpu" || device == "cuda",
+                    "trainer.device must be 'cpu' or 'cuda', got '", device, "'");
+}
+
+Json TrainerOptionsToJson(const TrainerOptions& o) {
+  const HashEncodingOptions& e = o.field.encoding;
+  const ContractionOptions& c = o.field.contraction;
+  Json field = {
+      {"encoding",
+       {{"num_levels", e.num_levels},
+        {"features_per_level", e.features_per_level},
+        {"log2_table_size", e.log2_table_size},
+        {"base_resolution", e.base_resolution},
+        {"max_resolution", e.max_resolution},
+        {"per_level_scale", e.per_level_scale},
+        {"init_scale", e.init_scale}}},
+      {"contraction",
+       {{"type", c.type}, {"center", ToJson(c.center)}, {"half_extent", ToJson(c.half_extent)}}},
+      {"geo_features", o.field.geo_features},
+      {"density_hidden_width", o.field.density_hidden_width},
+      {"density_hidden_layers", o.field.density_hidden_layers},
+      {"color_hidden_width", o.field.color_hidden_width},
+      {"color_hidden_layers", o.field.color_hidden_layers},
+      {"sh_degree", o.field.sh_degree},
+      {"density_activation", o.field.density_activation},
+      {"density_bias", o.field.density_bias}};
+  Json render = {{"near", o.render.near},
+                 {"far", o.render.far},
+                 {"max_samples_per_ray", o.render.max_samples_per_ray},
+                 {"stratified", o.render.stratified},
+                 {"use_occupancy", o.render.use_occupancy},
+                 {"background", ToJson(o.render.background)}};
+  Json occupancy = {{"resolution", o.occupancy.resolution},
+                    {"threshold", o.occupancy.threshold},
+                    {"ema_decay", o.occupancy.ema_decay},
+                    {"warmup_steps", o.occupancy.warmup_steps},
+                    {"update_every", o.occupancy.update_every}};
+  Json trajectory = {{"model", o.trajectory.model},
+                     {"num_virtual_cameras", o.trajectory.num_virtual_cameras},
+                     {"initial_noise", o.trajectory.initial_noise}};
+  return {{"iterations", o.iterations},
+          {"sampler",
+           {{"patch_size", o.sampler.patch_size}, {"num_patches", o.sampler.num_patches}}},
+          {"field", field},
+          {"render", render},
+          {"occupancy", occupancy},
+          {"use_occupancy", o.use_occupancy},
+          {"auto_bounds", o.auto_bounds},
+          {"eval_samples_per_ray", o.eval_samples_per_ray},
+          {"training_images", o.training_images},
+          {"blur_model", o.blur_model},
+          {"trajectory", trajectory},
+          {"lr_mlp_init", o.lr_mlp_init},
+          {"lr_mlp_final", o.lr_mlp_final},
+          {"lr_grid_init", o.lr_grid_init},
+          {"lr_grid_final", o.lr_grid_final},
+          {"lr_pose_init", o.lr_pose_init},
+          {"lr_pose_final", o.lr_pose_final},
+          {"adam_beta1", o.adam_beta1},
+          {"adam_beta2", o.adam_beta2},
+          {"adam_eps", o.adam_eps},
+          {"trajectory_reg_weight", o.trajectory_reg_weight},
+          {"checkpoint_every", o.checkpoint_every},
+          {"log_every", o.log_every},
+          {"probe_every", o.probe_every},
+          {"param_check_every", o.param_check_every},
+          {"progress_interval_s", o.progress_interval_s},
+          {"device", o.device}};
+}
+
+void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOptions* o) {
+  WSNERF_USER_CHECK(json.is_object(), context, ": must be a JSON object");
+  JsonObjectReader r(json, context);
+  r.Read("iterations", &o->iterations);
+  {
+    JsonObjectReader s = r.Child("sampler");
+    s.Read("patch_size", &o->sampler.patch_size);
+    s.Read("num_patches", &o->sampler.num_patches);
+    s.Finish();
+  }
+  {
+    JsonObjectReader f = r.Child("field");
+    {
+      JsonObjectReader e = f.Child("encoding");
+      HashEncodingOptions& x = o->field.encoding;
+      e.Read("num_levels", &x.num_levels);
+      e.Read("features_per_level", &x.features_per_level);
+      e.Read("log2_table_size", &x.log2_table_size);
+      e.Read("base_resolution", &x.base_resolution);
+      e.Read("max_resolution", &x.max_resolution);
+      e.Read("per_level_scale", &x.per_level_scale);
+      e.Read("init_scale", &x.init_scale);
+      e.Finish();
+    }
+    {
+      JsonObjectReader c = f.Child("contraction");
+      c.Read("type", &o->field.contraction.type);
+      ReadArray3(c, "center", &o->field.contraction.center);
+      ReadArray3(c, "half_extent", &o->field.contraction.half_extent);
+      c.Finish();
+    }
+    f.Read("geo_features", &o->field.geo_features);
+    f.Read("density_hidden_width", &o->field.density_hidden_width);
+    f.Read("density_hidden_layers", &o->field.density_hidden_layers);
+    f.Read("color_hidden_width", &o->field.color_hidden_width);
+    f.Read("color_hidden_layers", &o->field.color_hidden_layers);
+    f.Read("sh_degree", &o->field.sh_degree);
+    f.Read("density_activation", &o->field.density_activation);
+    f.Read("density_bias", &o->field.density_bias);
+    f.Finish();
+  }
+  {
+    JsonObjectReader x = r.Child("render");
+    x.Read("near", &o->render.near);
+    x.Read("far", &o->render.far);
+    x.Read("max_samples_per_ray", &o->render.max_samples_per_ray);
+    x.Read("stratified", &o->render.stratified);
+    x.Read("use_occupancy", &o->render.use_occupancy);
+    ReadArray3(x, "background", &o->render.background);
+    x.Finish();
+  }
+  {
+    JsonObjectReader x = r.Child("occupancy");
+    x.Read("resolution", &o->occupancy.resolution);
+    x.Read("threshold", &o->occupancy.threshold);
+    x.Read("ema_decay", &o->occupancy.ema_decay);
+    x.Read("warmup_steps", &o->occupancy.warmup_steps);
+    x.Read("update_every", &o->occupancy.update_every);
+    x.Finish();
+  }
+  r.Read("use_occupancy", &o->use_occupancy);
+  r.Read("auto_bounds", &o->auto_bounds);
+  r.Read("eval_samples_per_ray", &o->eval_samples_per_ray);
+  r.Read("training_images", &o->training_images);
+  r.Read("blur_model", &o->blur_model);
+  {
+    JsonObjectReader x = r.Child("trajectory");
+    x.Read("model", &o->trajectory.model);
+    x.Read("num_virtual_cameras", &o->trajectory.num_virtual_cameras);
+    x.Read("initial_noise", &o->trajectory.initial_noise);
+    x.Finish();
+  }
+  r.Read("lr_mlp_init", &o->lr_mlp_init);
+  r.Read("lr_mlp_final", &o->lr_mlp_final);
+  r.Read("lr_grid_init", &o->lr_grid_init);
+  r.Read("lr_grid_final", &o->lr_grid_final);
+  r.Read("lr_pose_init", &o->lr_pose_init);
+  r.Read("lr_pose_final", &o->lr_pose_final);
+  r.Read("adam_beta1", &o->adam_beta1);
+  r.Read("adam_beta2", &o->adam_beta2);
+  r.Read("adam_eps", &o->adam_eps);
+  r.Read("trajectory_reg_weight", &o->trajectory_reg_weight);
+  r.Read("checkpoint_every", &o->checkpoint_every);
+  r.Read("log_every", &o->log_every);
+  r.Read("probe_every", &o->probe_every);
+  r.Read("param_check_every", &o->param_check_every);
+  r.Read("progress_interval_s", &o->progress_interval_s);
+  r.Read("device", &o->device);
+  r.Finish();
+}
+
+double ExponentialDecay(double init, double final_value, int64_t step, int64_t total) {
+  if (total <= 0) return init;
+  const double t = std::min(1.0, std::max(0.0, static_cast<double>(step) / total));
+  return init * std::pow(final_value / init, t);
+}
+
+}  // namespace wsnerf

@@ -1,0 +1,78 @@
+#pragma once
+// TrainerOptions: everything that determines a training run of the radiance-field engine, with
+// JSON round trip (config.json of a run directory and the presets). The JSON form is complete:
+// every field is written, so the config hash covers the whole resolved configuration.
+
+#include <cstdint>
+#include <string>
+
+#include "core/json_config.h"
+#include "ws_nerf/camera_trajectory.h"
+#include "ws_nerf/field.h"
+#include "ws_nerf/occupancy_grid.h"
+#include "ws_nerf/patch_sampler.h"
+#include "ws_nerf/renderer.h"
+
+namespace wsnerf {
+
+struct TrainerOptions {
+  // Optimizer steps.
+  int64_t iterations = 2000;
+  // Rays per step as patches.
+  PatchSamplerOptions sampler;
+  FieldOptions field;
+  // Sampling along rays. near/far are taken from the scene when auto_bounds is true.
+  RenderOptions render;
+  OccupancyGridOptions occupancy;
+  // Use the occupancy grid for empty-space skipping.
+  bool use_occupancy = true;
+  // near/far from the scene bounds, the contraction box from the training camera frusta.
+  bool auto_bounds = true;
+  // Samples per ray when rendering test views (0 = same as training).
+  int eval_samples_per_ray = 0;
+  // What the reconstruction loss compares with: "blurry" (the observations) or "sharp" (the
+  // sharp GT of the training views, images_test/: the sharp-oracle upper bound).
+  std::string training_images = "blurry";
+  // BAD-NeRF blur formation (virtual cameras along a learned exposure trajectory).
+  bool blur_model = false;
+  TrajectoryOptions trajectory;
+  // Learning rates, decayed exponentially from *_init to *_final over the iterations.
+  double lr_mlp_init = 5e-4;
+  double lr_mlp_final = 5e-5;
+  // Hash tables (instant-ngp uses 1e-2; recorded in results).
+  double lr_grid_init = 1e-2;
+  double lr_grid_final = 1e-3;
+  // Trajectory offsets (BAD-NeRF: same rate as the field).
+  double lr_pose_init = 5e-4;
+  double lr_pose_final = 5e-5;
+  // Adam.
+  double adam_beta1 = 0.9;
+  double adam_beta2 = 0.99;
+  double adam_eps = 1e-15;
+  // Weight of the trajectory regularizer mean(|offset_k - offset_mid|^2) (0 = off; SPEC gamma).
+  double trajectory_reg_weight = 0.0;
+  // Checkpoint every N steps (0 = only at the end).
+  int64_t checkpoint_every = 500;
+  // Telemetry line every N steps.
+  int64_t log_every = 25;
+  // Probe PSNR (first test view with GT, else the first training slot) every N steps (0 = off).
+  int64_t probe_every = 250;
+  // Check parameters for NaN/Inf every N steps (and always before a checkpoint).
+  int64_t param_check_every = 10;
+  // Progress line at most every this many seconds when stdout is not a terminal.
+  double progress_interval_s = 5.0;
+  // "cpu" or "cuda" (a CUDA build of libtorch).
+  std::string device = "cpu";
+
+  void Check() const;
+};
+
+Json TrainerOptionsToJson(const TrainerOptions& options);
+// Reads every key of `json` over `options` (missing keys keep their value); unknown keys and
+// wrong types throw UserError naming `context` and the key.
+void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOptions* options);
+
+// Exponential decay lr(t) = init * (final / init)^(t / total), t clamped to [0, total].
+double ExponentialDecay(double init, double final_value, int64_t step, int64_t total);
+
+}  // namespace wsnerf

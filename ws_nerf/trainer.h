@@ -1,0 +1,150 @@
+#pragma once
+// The radiance-field trainer (SPEC section 5 "Trainer"): patch batches -> rays of the training
+// cameras (n virtual cameras per pixel with the BAD-NeRF blur model) -> one Render call ->
+// reconstruction loss (+ the hooks' loss terms) -> Adam with exponentially decayed learning
+// rates per parameter group (MLP weights, hash tables, trajectory offsets). Checkpoints every
+// N steps and at the end into <run_dir>/checkpoints/latest.pt (atomic), resumed automatically;
+// NaN/Inf in the loss or the parameters stops with TrainingDivergedError and leaves the last
+// good checkpoint; a progress line and telemetry.jsonl. Method-specific behaviour plugs in
+// through TrainerHooks (trainer_hooks.h).
+
+#include <ATen/ATen.h>
+
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "core/image.h"
+#include "core/scene.h"
+#include "ws_nerf/blur_formation.h"
+#include "ws_nerf/camera_trajectory.h"
+#include "ws_nerf/train_options.h"
+#include "ws_nerf/trainer_hooks.h"
+
+namespace torch::optim {
+class Adam;
+}
+
+namespace wsnerf {
+
+class OccupancyGrid;
+class TelemetryWriter;
+
+// Loss or parameters became NaN/Inf. The message names the step and the last good checkpoint.
+class TrainingDivergedError : public std::runtime_error {
+ public:
+  explicit TrainingDivergedError(const std::string& message) : std::runtime_error(message) {}
+};
+
+struct TrainSummary {
+  int64_t steps = 0;              // completed iterations at the end
+  int64_t resumed_from = -1;      // step of the checkpoint resumed from, -1 = fresh start
+  double train_seconds = 0;       // training loop time (all sessions of a resumed run)
+  int64_t rays_rendered = 0;      // pixels x virtual cameras, all steps
+  double rays_per_second = 0;     // rays_rendered / train_seconds
+  double first_loss = 0;          // mean loss over the first log window
+  double last_loss = 0;           // mean loss over the last log window
+  double first_probe_psnr = 0;    // probe PSNR before training (dB), NaN when no probe
+  double last_probe_psnr = 0;     // probe PSNR at the end
+};
+
+// Paths inside a run directory (SPEC section 2).
+std::string CheckpointPath(const std::string& run_dir);
+std::string TelemetryPath(const std::string& run_dir);
+
+// Rays through pixel centres [N,2] of `camera` posed at world_from_camera (directions with
+// camera-frame z = 1, as the training rays, so near/far are depths).
+Rays CameraRays(const Camera& camera, const Eigen::Matrix4d& world_from_camera,
+                const at::Tensor& pixels);
+
+// Scene box for the contraction from the frusta of all cameras between near and far: centre
+// and half extent per axis (margin 5%).
+void SceneBoxFromCameras(const Scene& scene, double near, double far,
+                         std::array<double, 3>* center, std::array<double, 3>* half_extent);
+
+class Trainer : public TrainerAccess {
+ public:
+  // `run_dir` empty: nothing is written (benchmarks, unit tests). hooks may be null.
+  Trainer(const Scene& scene, const TrainerOptions& options, uint64_t seed, std::string run_dir,
+          std::shared_ptr<TrainerHooks> hooks = nullptr);
+  ~Trainer() override;
+
+  // Runs until options.iterations (resuming from the run's checkpoint when there is one).
+  TrainSummary Train();
+  // One iteration; returns the total loss. Exposed for benchmarks and tests.
+  double Step();
+  // Restores a checkpoint (parameters, optimizer, generators, hook state, targets).
+  void Restore(const std::string& checkpoint_path);
+  // Writes the checkpoint (after checking the parameters are finite).
+  void SaveCheckpointTo(const std::string& path);
+
+  // Full-image renders, sRGB (float, not quantized): test views at their pose; training views
+  // as their sharp estimate (middle virtual camera).
+  Image RenderViewSrgb(int view);
+  // Probe PSNR now (dB) against the probe's GT.
+  double ProbePsnr();
+
+  const TrainerOptions& options() const { return options_; }
+  const TrainingCameras& cameras() const { return cameras_; }
+  const CameraTrajectories* trajectories() const { return trajectories_.get(); }
+  // Index in train_views() of a scene view, -1 when it is not a training view.
+  int SlotOfView(int view) const;
+  // The last recorded value of every telemetry scalar.
+  const Json& last_telemetry() const { return last_telemetry_; }
+  int64_t rays_rendered() const { return rays_rendered_; }
+  double train_seconds() const { return train_seconds_; }
+
+  // TrainerAccess
+  const Scene& scene() const override { return scene_; }
+  const std::vector<int>& train_views() const override { return train_views_; }
+  int64_t step() const override { return step_; }
+  int64_t total_steps() const override { return options_.iterations; }
+  uint64_t seed() const override { return seed_; }
+  const std::string& run_dir() const override { return run_dir_; }
+  RadianceField& field() override { return *field_; }
+  Image RenderTrainCrop(int slot, int x0 = 0, int y0 = 0, int w = 0, int h = 0) override;
+  Image RenderViewCrop(int view, int x0 = 0, int y0 = 0, int w = 0, int h = 0) override;
+  const at::Tensor& TrainingTarget(int slot) const override;
+  const at::Tensor& BlurryImage(int slot) const override { return blurry_.at(slot); }
+  void SetTrainingTarget(int slot, const at::Tensor& srgb) override;
+
+ private:
+  void SetLearningRates();
+  void CheckParametersFinite(const char* when);
+  [[noreturn]] void Diverged(const std::string& what);
+  RenderOptions EvalRenderOptions() const;
+  Image RenderPixels(const Rays& rays, int w, int h);
+  void WriteTelemetry(double loss, const std::map<std::string, double>& terms, bool force);
+
+  Scene scene_;
+  TrainerOptions options_;
+  uint64_t seed_;
+  std::string run_dir_;
+  std::shared_ptr<TrainerHooks> hooks_;
+  std::vector<int> train_views_;
+  std::vector<at::Tensor> blurry_;     // observations per slot (sRGB)
+  std::vector<bool> target_replaced_;  // slot target differs from the initial one (checkpointed)
+  TrainingCameras cameras_;
+  std::unique_ptr<PatchSampler> sampler_;
+  std::shared_ptr<RadianceField> field_;
+  std::unique_ptr<OccupancyGrid> occupancy_;
+  std::unique_ptr<CameraTrajectories> trajectories_;
+  std::unique_ptr<torch::optim::Adam> optimizer_;
+  std::unique_ptr<TelemetryWriter> telemetry_;
+  int probe_view_ = -1;   // scene view index with GT, or -1: slot 0 vs its target
+  at::Tensor probe_gt_;   // sRGB HxWx3
+  int64_t step_ = 0;
+  int64_t rays_rendered_ = 0;
+  double train_seconds_ = 0;
+  double last_step_rays_per_s_ = 0;
+  double last_samples_per_ray_ = 0;
+  double last_probe_psnr_ = 0;
+  int64_t last_good_checkpoint_step_ = -1;
+  std::map<std::string, double> window_sum_;
+  int64_t window_count_ = 0;
+  Json last_telemetry_ = Json::object();
+};
+
+}  // namespace wsnerf

@@ -1,0 +1,99 @@
+#pragma once
+// Extension points of the trainer (SPEC section 6). A method that needs more than the
+// reconstruction loss (WS-NeRF's guide loss and controller, DeepDeblurRF's alternation) is a
+// TrainerHooks subclass; the trainer core never changes for it. The hooks see:
+//   * every rendered patch batch, sharp and blurry, with the patch pixel coordinates and the
+//     training slots (ExtraLoss: return loss terms; they are added to the loss and logged);
+//   * a callback every CallbackEvery() iterations with access to renders of chosen views and
+//     crops and to the training targets (OnStep: the WS-NeRF controller step, the 2D executor
+//     refresh of D_j, which may replace the targets the sampler draws from);
+//   * telemetry: their own scalars, merged into telemetry.jsonl lines;
+//   * checkpoints: their state travels with the trainer's so that resuming continues exactly;
+//   * results.json: a record of what they used (weights and their sha256, "random-init").
+
+#include <ATen/ATen.h>
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/image.h"
+#include "core/json_config.h"
+#include "core/scene.h"
+#include "ws_nerf/patch_sampler.h"
+
+namespace wsnerf {
+
+class RadianceField;
+
+// What the trainer rendered for one patch batch; tensors carry gradients (except where noted).
+struct PatchRenders {
+  int num_virtual_cameras = 1;
+  at::Tensor blurry;         // [P,s,s,3] sRGB synthesized blurry patch (== sharp without blur model)
+  at::Tensor sharp;          // [P,s,s,3] sRGB render at the middle pose (the sharp estimate)
+  at::Tensor blurry_linear;  // [P,s,s,3] linear mean of the virtual renders
+  at::Tensor sharp_linear;   // [P,s,s,3] linear render at the middle pose
+  at::Tensor depth;          // [P,s,s] expected depth of the sharp render
+  at::Tensor accumulation;   // [P,s,s] opacity of the sharp render
+};
+
+struct LossTerm {
+  std::string name;  // telemetry key, e.g. "loss_guide"
+  at::Tensor value;  // scalar, already weighted; added to the total loss
+};
+
+// What hooks may look at and change during training (implemented by the Trainer).
+class TrainerAccess {
+ public:
+  virtual ~TrainerAccess() = default;
+  virtual const Scene& scene() const = 0;
+  // Scene view index of each training slot (slot = row of the sampler and of the trajectories).
+  virtual const std::vector<int>& train_views() const = 0;
+  virtual int64_t step() const = 0;
+  virtual int64_t total_steps() const = 0;
+  virtual uint64_t seed() const = 0;
+  virtual const std::string& run_dir() const = 0;
+  virtual RadianceField& field() = 0;
+  // Sharp estimate of a training slot (middle virtual camera; the given pose without blur
+  // model) over the crop (x0, y0, w, h); w or h <= 0 means the full image. No gradient.
+  virtual Image RenderTrainCrop(int slot, int x0 = 0, int y0 = 0, int w = 0, int h = 0) = 0;
+  // Render of any scene view at its given pose (test views), crop as above. No gradient.
+  virtual Image RenderViewCrop(int view, int x0 = 0, int y0 = 0, int w = 0, int h = 0) = 0;
+  // The sRGB target the reconstruction loss compares the blurry patch with (B_j at start).
+  virtual const at::Tensor& TrainingTarget(int slot) const = 0;
+  // The blurry observation of a slot as read from the scene (never replaced).
+  virtual const at::Tensor& BlurryImage(int slot) const = 0;
+  virtual void SetTrainingTarget(int slot, const at::Tensor& srgb) = 0;
+};
+
+class TrainerHooks {
+ public:
+  virtual ~TrainerHooks() = default;
+  // Before the first iteration (also after a resume, with step() = resumed step).
+  virtual void OnStart(TrainerAccess& /*trainer*/) {}
+  // Weight of the reconstruction loss L_recon (MSE of blurry patch vs target) at `step`.
+  virtual double ReconstructionWeight(int64_t /*step*/) const { return 1.0; }
+  // Additional loss terms on the rendered patches.
+  virtual std::vector<LossTerm> ExtraLoss(const PatchBatch& /*batch*/,
+                                          const PatchRenders& /*renders*/, int64_t /*step*/,
+                                          TrainerAccess& /*trainer*/) {
+    return {};
+  }
+  // OnStep runs after the optimizer step of iterations whose completed count is a multiple of
+  // CallbackEvery() (0 = never).
+  virtual int64_t CallbackEvery() const { return 0; }
+  virtual void OnStep(int64_t /*completed_steps*/, TrainerAccess& /*trainer*/) {}
+  // Scalars for the telemetry line of the current step (keys are prefixed by nothing: choose
+  // distinct names).
+  virtual std::map<std::string, double> Telemetry() const { return {}; }
+  // After the last iteration, before test views are rendered.
+  virtual void OnFinish(TrainerAccess& /*trainer*/) {}
+  // Record for results.json (e.g. {"controller": WeightsRecord, "nafnet": ...}).
+  virtual Json ResultsRecord() const { return Json::object(); }
+  // Checkpointed state.
+  virtual std::map<std::string, at::Tensor> State() const { return {}; }
+  virtual void LoadState(const std::map<std::string, at::Tensor>& /*state*/) {}
+};
+
+}  // namespace wsnerf

@@ -1,0 +1,249 @@
+#include "ws_nerf/trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <limits>
+
+#include "core/error.h"
+#include "core/testing.h"
+#include "ws_nerf/checkpoint.h"
+#include "ws_nerf/field.h"
+#include "ws_nerf/telemetry.h"
+#include "ws_nerf/trainer_test_scene.h"
+
+namespace wsnerf {
+namespace {
+
+TrainerOptions SmallOptions() {
+  TrainerOptions o;
+  o.iterations = 8;
+  o.sampler.patch_size = 8;
+  o.sampler.num_patches = 4;
+  o.field.encoding.num_levels = 6;
+  o.field.encoding.log2_table_size = 12;
+  o.field.encoding.max_resolution = 128;
+  o.field.density_hidden_width = 32;
+  o.field.color_hidden_width = 32;
+  o.render.max_samples_per_ray = 24;
+  o.render.stratified = true;
+  o.occupancy.resolution = 16;
+  o.occupancy.update_every = 4;
+  o.occupancy.warmup_steps = 8;
+  o.probe_every = 0;
+  o.checkpoint_every = 4;
+  o.log_every = 2;
+  o.progress_interval_s = 1e9;
+  return o;
+}
+
+const Scene& BlurryScene() {
+  static const Scene scene = [] {
+    testing::PlaneSceneOptions options;
+    options.width = 32;
+    options.height = 24;
+    options.blur_angle = 0.05;
+    return testing::MakePlaneScene(wsnerf::testing::MakeTempDir("trainer_scene"), options);
+  }();
+  return scene;
+}
+
+std::vector<at::Tensor> Parameters(Trainer& trainer) {
+  std::vector<at::Tensor> out;
+  for (const auto& p : trainer.field().parameters()) out.push_back(p.detach().clone());
+  if (trainer.trajectories()) out.push_back(trainer.trajectories()->parameters().detach().clone());
+  return out;
+}
+
+TEST(Trainer, ResumeFromCheckpointIsBitIdentical) {
+  TrainerOptions options = SmallOptions();
+  options.blur_model = true;
+  options.trajectory.num_virtual_cameras = 3;
+  const std::string a = wsnerf::testing::MakeTempDir("resume_a");
+  const std::string b = wsnerf::testing::MakeTempDir("resume_b");
+  Trainer straight(BlurryScene(), options, 11, a);
+  TrainSummary sa = straight.Train();
+  EXPECT_EQ(sa.steps, 8);
+  EXPECT_EQ(sa.resumed_from, -1);
+  {
+    Trainer first(BlurryScene(), options, 11, b);
+    for (int i = 0; i < 4; ++i) first.Step();
+    first.SaveCheckpointTo(CheckpointPath(b));
+  }
+  Trainer resumed(BlurryScene(), options, 11, b);
+  TrainSummary sb = resumed.Train();
+  EXPECT_EQ(sb.resumed_from, 4);
+  EXPECT_EQ(sb.steps, 8);
+  std::vector<at::Tensor> pa = Parameters(straight), pb = Parameters(resumed);
+  ASSERT_EQ(pa.size(), pb.size());
+  for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(at::equal(pa[i], pb[i])) << "tensor " << i;
+  // A different seed gives a different result (the comparison can fail).
+  Trainer other(BlurryScene(), options, 12, "");
+  for (int i = 0; i < 8; ++i) other.Step();
+  EXPECT_FALSE(at::equal(Parameters(other)[0], pa[0]));
+  // Telemetry of the resumed run has one line per logged step, no duplicates.
+  std::vector<Json> records = ReadTelemetry(TelemetryPath(b));
+  std::set<int64_t> steps;
+  for (const Json& r : records) EXPECT_TRUE(steps.insert(r.at("step").get<int64_t>()).second);
+  EXPECT_TRUE(steps.count(8));
+}
+
+// Makes the loss NaN at one step, or corrupts a parameter in OnStep.
+class PoisonHooks : public TrainerHooks {
+ public:
+  int64_t nan_loss_at = -1;
+  int64_t corrupt_at = -1;
+  std::vector<LossTerm> ExtraLoss(const PatchBatch&, const PatchRenders& renders, int64_t step,
+                                  TrainerAccess&) override {
+    if (step != nan_loss_at) return {};
+    return {{"poison", renders.sharp.sum() * std::numeric_limits<double>::quiet_NaN()}};
+  }
+  int64_t CallbackEvery() const override { return corrupt_at > 0 ? corrupt_at : 0; }
+  void OnStep(int64_t, TrainerAccess& trainer) override {
+    at::NoGradGuard no_grad;
+    trainer.field().parameters()[0].fill_(std::numeric_limits<float>::infinity());
+  }
+};
+
+TEST(Trainer, NanLossStopsAndKeepsTheLastGoodCheckpoint) {
+  TrainerOptions options = SmallOptions();
+  options.iterations = 20;
+  options.checkpoint_every = 3;
+  const std::string dir = wsnerf::testing::MakeTempDir("nan_loss");
+  auto hooks = std::make_shared<PoisonHooks>();
+  hooks->nan_loss_at = 7;  // the 8th iteration
+  Trainer trainer(BlurryScene(), options, 1, dir, hooks);
+  try {
+    trainer.Train();
+    FAIL() << "no error";
+  } catch (const TrainingDivergedError& e) {
+    const std::string message = e.what();
+    EXPECT_NE(message.find("step 7"), std::string::npos) << message;
+    EXPECT_NE(message.find("latest.pt"), std::string::npos) << message;
+    EXPECT_NE(message.find("step 6"), std::string::npos) << message;
+  }
+  CheckpointData data = LoadCheckpoint(CheckpointPath(dir), nullptr);
+  EXPECT_EQ(data.step, 6);
+  for (const auto& [name, t] : data.tensors) {
+    if (t.is_floating_point()) {
+      EXPECT_TRUE(at::isfinite(t).all().item<bool>()) << name;
+    }
+  }
+  // The checkpoint resumes: a fresh trainer without the poison finishes from step 6.
+  TrainerOptions resume = options;
+  resume.iterations = 9;
+  Trainer again(BlurryScene(), resume, 1, dir);
+  TrainSummary s = again.Train();
+  EXPECT_EQ(s.resumed_from, 6);
+  EXPECT_EQ(s.steps, 9);
+}
+
+TEST(Trainer, InfParameterStopsBeforeACheckpointIsOverwritten) {
+  TrainerOptions options = SmallOptions();
+  options.iterations = 20;
+  options.checkpoint_every = 2;
+  options.param_check_every = 1;
+  const std::string dir = wsnerf::testing::MakeTempDir("inf_param");
+  auto hooks = std::make_shared<PoisonHooks>();
+  hooks->corrupt_at = 5;
+  Trainer trainer(BlurryScene(), options, 1, dir, hooks);
+  EXPECT_THROW(trainer.Train(), TrainingDivergedError);
+  EXPECT_EQ(LoadCheckpoint(CheckpointPath(dir), nullptr).step, 4);
+}
+
+// Records what the trainer hands to hooks.
+class RecordingHooks : public TrainerHooks {
+ public:
+  std::vector<int64_t> callbacks;
+  int extra_calls = 0;
+  bool started = false, finished = false;
+  void OnStart(TrainerAccess&) override { started = true; }
+  std::vector<LossTerm> ExtraLoss(const PatchBatch& batch, const PatchRenders& renders, int64_t,
+                                  TrainerAccess&) override {
+    ++extra_calls;
+    EXPECT_EQ(renders.sharp.sizes(), batch.targets.sizes());
+    EXPECT_EQ(renders.blurry.sizes(), batch.targets.sizes());
+    EXPECT_EQ(renders.depth.sizes(), (at::IntArrayRef{4, 8, 8}));
+    EXPECT_EQ(renders.num_virtual_cameras, 3);
+    EXPECT_TRUE(renders.sharp.requires_grad());
+    return {{"loss_test", 0.1 * (renders.sharp - batch.targets).abs().mean()}};
+  }
+  int64_t CallbackEvery() const override { return 3; }
+  void OnStep(int64_t step, TrainerAccess& trainer) override {
+    callbacks.push_back(step);
+    EXPECT_EQ(trainer.step(), step);
+    Image crop = trainer.RenderTrainCrop(1, 2, 3, 8, 6);
+    EXPECT_EQ(crop.data.sizes(), (at::IntArrayRef{6, 8, 3}));
+    EXPECT_EQ(crop.color_space, ColorSpace::kLinear);
+    Image test = trainer.RenderViewCrop(trainer.scene().TestIndices()[0]);
+    EXPECT_EQ(test.Height(), trainer.scene().views[0].camera.height);
+    // A 2D-executor-style refresh: replace the target of slot 0.
+    trainer.SetTrainingTarget(0, at::full_like(trainer.TrainingTarget(0), 0.5));
+  }
+  std::map<std::string, double> Telemetry() const override {
+    return {{"hook_callbacks", static_cast<double>(callbacks.size())}};
+  }
+  void OnFinish(TrainerAccess&) override { finished = true; }
+};
+
+TEST(Trainer, HooksSeePatchesRendersAndTelemetry) {
+  TrainerOptions options = SmallOptions();
+  options.iterations = 6;
+  options.blur_model = true;
+  options.trajectory.num_virtual_cameras = 3;
+  const std::string dir = wsnerf::testing::MakeTempDir("hooks");
+  auto hooks = std::make_shared<RecordingHooks>();
+  Trainer trainer(BlurryScene(), options, 2, dir, hooks);
+  trainer.Train();
+  EXPECT_TRUE(hooks->started);
+  EXPECT_TRUE(hooks->finished);
+  EXPECT_EQ(hooks->extra_calls, 6);
+  EXPECT_EQ(hooks->callbacks, (std::vector<int64_t>{3, 6}));
+  EXPECT_TRUE(at::equal(trainer.TrainingTarget(0), at::full_like(trainer.TrainingTarget(0), 0.5)));
+  EXPECT_FALSE(at::equal(trainer.BlurryImage(0), trainer.TrainingTarget(0)));
+  std::vector<Json> records = ReadTelemetry(TelemetryPath(dir));
+  ASSERT_FALSE(records.empty());
+  const Json& last = records.back();
+  EXPECT_EQ(last.at("step"), 6);
+  EXPECT_TRUE(last.contains("loss_test"));
+  EXPECT_TRUE(last.contains("loss_recon"));
+  EXPECT_TRUE(last.contains("lr_pose"));
+  EXPECT_TRUE(last.contains("rays_per_s"));
+  EXPECT_EQ(last.at("hook_callbacks"), 2.0);
+  // Learning rates decay exponentially towards the final values.
+  EXPECT_NEAR(last.at("lr_mlp").get<double>(),
+              ExponentialDecay(options.lr_mlp_init, options.lr_mlp_final, 5, 6), 1e-12);
+}
+
+TEST(Trainer, SharpTrainingNeedsGroundTruthOfEveryTrainingView) {
+  Scene scene = BlurryScene();
+  TrainerOptions options = SmallOptions();
+  options.training_images = "sharp";
+  EXPECT_NO_THROW(Trainer(scene, options, 1, ""));
+  scene.views[scene.TrainIndices()[1]].sharp_path.clear();
+  try {
+    Trainer trainer(scene, options, 1, "");
+    FAIL() << "no error";
+  } catch (const UserError& e) {
+    EXPECT_NE(std::string(e.what()).find("sharp ground truth"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Trainer, OptionsJsonRoundTripAndUnknownKeys) {
+  TrainerOptions options = SmallOptions();
+  options.trajectory.model = "cubic";
+  Json json = TrainerOptionsToJson(options);
+  TrainerOptions back;
+  ReadTrainerOptions(json, "test", &back);
+  EXPECT_EQ(TrainerOptionsToJson(back), json);
+  json["sampler"]["patch_sise"] = 3;
+  EXPECT_THROW(ReadTrainerOptions(json, "test", &back), UserError);
+  Json bad = TrainerOptionsToJson(options);
+  bad["iterations"] = 1.5;
+  EXPECT_THROW(ReadTrainerOptions(bad, "test", &back), UserError);
+  EXPECT_NEAR(ExponentialDecay(5e-4, 5e-5, 50, 100), std::sqrt(5e-4 * 5e-5), 1e-12);
+  EXPECT_DOUBLE_EQ(ExponentialDecay(5e-4, 5e-5, 100, 100), 5e-5);
+}
+
+}  // namespace
+}  // namespace wsnerf

@@ -1,0 +1,28 @@
+#pragma once
+// A small analytic scene for trainer tests and benchmarks (not shipped data): a textured plane
+// in front of a forward-facing camera grid, rendered exactly by ray-plane intersection; blurry
+// training views average sub-frames along a camera rotation/translation in linear radiance,
+// as the generator does, and sharp GT of the training views is written to images_test/.
+
+#include <string>
+
+#include "core/scene.h"
+
+namespace wsnerf::testing {
+
+struct PlaneSceneOptions {
+  int width = 48;             // pixels
+  int height = 32;
+  int num_views = 9;          // on a 3 x 3 grid
+  int hold = 4;               // test views: 0, hold, 2 hold, ...
+  double plane_depth = 3.0;   // world z of the plane (cameras at z = 0 looking at +z)
+  double blur_angle = 0.0;    // rotation (radians) over the exposure of training views
+  double blur_shift = 0.0;    // translation over the exposure (world units)
+  int subframes = 9;          // sub-frames averaged for a blurry view
+  unsigned seed = 1;          // blur directions
+};
+
+// Writes images under dir (images/, images_test/) and returns the Scene (roles by hold).
+Scene MakePlaneScene(const std::string& dir, const PlaneSceneOptions& options);
+
+}  // namespace wsnerf::testing
