@@ -43,8 +43,8 @@ struct MetricResources {
   std::string lpips_alex_path;  // default models_dir/lpips_alex.safetensors
   std::string lpips_vgg_path;   // default models_dir/lpips_vgg.safetensors
   std::string arniqa_path;      // default models_dir/arniqa_koniq.onnx (+ .regressor.json)
-  // NIQE pristine model: default models_dir/niqe_modelparameters.mat, else the official model
-  // at the path given by WSNERF_NIQE_MODEL, else absent.
+  // NIQE pristine model (.mat of the official release or our .json): default
+  // models_dir/niqe_modelparameters.mat, else absent.
   std::string niqe_model_path;
   NiqeOptions niqe;
   ArniqaOptions arniqa;
@@ -64,7 +64,8 @@ class MetricEvaluator {
   // pred: the render; gt: the reference, may be null only when the protocol needs none.
   // Throws UserError for mismatched sizes.
   ImageMetrics Evaluate(const Image& pred, const Image* gt) const;
-  // Metric -> WeightsRecord-style JSON ({"file","sha256"} | "absent" | "none" when no weights).
+  // Metric -> WeightsRecord-style JSON: {"file","sha256"} | "absent" | "none" (needs no weights);
+  // arniqa: {"onnx": record, "regressor": record, "dataset", "score_range", "downscale"}.
   Json WeightsJson() const;
   bool IsAbsent(const std::string& metric) const;
 

@@ -1,0 +1,109 @@
+// wsnerf eval: evaluates a folder of renders against a folder of ground truth (paired by file
+// stem) under one protocol, prints a table and writes results.json.
+
+#include <cstdio>
+
+#include "apps/cli.h"
+#include "apps/commands.h"
+#include "core/environment.h"
+#include "core/error.h"
+#include "core/image_io.h"
+#include "core/progress.h"
+#include "core/weights.h"
+#include "metrics/image_set.h"
+#include "metrics/protocol.h"
+
+namespace wsnerf {
+
+int RunEvalCommand(int argc, char** argv) {
+  CLI::App app("Evaluate renders against ground truth with the metric conventions of a protocol "
+               "(pairs files by stem; LPIPS/ARNIQA/NIQE are 'absent' without their weights)",
+               argv[0]);
+  std::string pred_dir, gt_dir, protocol = "blurrf", out, models;
+  std::string niqe_gray = "rgb2gray", arniqa_downscale = "bilinear";
+  MetricResources resources;
+  int threads = 0;
+  app.add_option("--pred", pred_dir, "Folder of rendered images")->required();
+  app.add_option("--gt", gt_dir, "Folder of ground-truth images (not needed for 'real')");
+  app.add_option("--protocol", protocol, "blurrf | nerfbaselines | real")
+      ->capture_default_str();
+  app.add_option("--out", out, "Write results JSON here (atomically)");
+  app.add_option("--models", models, "Folder with weight files (default: $WSNERF_MODELS)");
+  app.add_option("--lpips-alex", resources.lpips_alex_path, "LPIPS alex safetensors file");
+  app.add_option("--lpips-vgg", resources.lpips_vgg_path, "LPIPS vgg safetensors file");
+  app.add_option("--arniqa", resources.arniqa_path,
+                 "ARNIQA encoder .onnx (its <stem>.regressor.json must sit beside it)");
+  app.add_option("--niqe-model", resources.niqe_model_path,
+                 "NIQE pristine model: official modelparameters.mat or a niqe-fit .json");
+  app.add_option("--niqe-gray", niqe_gray, "NIQE gray conversion: rgb2gray | ycbcr")
+      ->capture_default_str();
+  app.add_option("--arniqa-downscale", arniqa_downscale, "ARNIQA half scale: bilinear | bicubic")
+      ->capture_default_str();
+  AddThreadsOption(app, &threads);
+  return ParseAndRun(app, argc, argv, [&] {
+    ApplyThreads(threads);
+    const Protocol& proto = FindProtocol(protocol);
+    resources.models_dir = ResolveModelsDir(models);
+    resources.niqe.gray = ParseNiqeGray(niqe_gray);
+    resources.arniqa.downscale = ParseArniqaDownscale(arniqa_downscale);
+    WSNERF_USER_CHECK(!proto.needs_reference || !gt_dir.empty(), "protocol '", proto.name,
+                      "' compares against ground truth: pass --gt DIR");
+
+    std::vector<ImagePair> pairs;
+    if (gt_dir.empty()) {
+      for (const auto& [stem, path] : ListImagesByStem(pred_dir)) pairs.push_back({stem, path, ""});
+    } else {
+      pairs = PairImagesByStem(pred_dir, gt_dir);
+    }
+    const MetricEvaluator evaluator(proto.name, resources);
+    EvaluationSummary summary(evaluator);
+    Progress progress("eval", static_cast<int64_t>(pairs.size()), "images", stderr);
+    int64_t done = 0;
+    for (const ImagePair& pair : pairs) {
+      const Image pred = ReadImage(pair.pred_path);
+      std::optional<Image> gt;
+      if (!pair.gt_path.empty()) {
+        gt = ReadImage(pair.gt_path);
+        WSNERF_USER_CHECK(pred.Width() == gt->Width() && pred.Height() == gt->Height() &&
+                              pred.Channels() == gt->Channels(),
+                          "image sizes differ for '", pair.stem, "': ", pair.pred_path, " is ",
+                          pred.Width(), "x", pred.Height(), "x", pred.Channels(), ", ",
+                          pair.gt_path, " is ", gt->Width(), "x", gt->Height(), "x",
+                          gt->Channels());
+      }
+      try {
+        summary.Add(pair.stem, evaluator.Evaluate(pred, gt ? &*gt : nullptr));
+      } catch (const FileError&) {
+        throw;
+      } catch (const UserError& e) {
+        throw FileError(pair.pred_path, e.what());
+      }
+      progress.Update(++done);
+    }
+    progress.Finish();
+
+    Json result = summary.ToJson();
+    result["pred_dir"] = pred_dir;
+    result["pred"] = ImageSetHash(ListImagesByStem(pred_dir));
+    if (!gt_dir.empty()) {
+      result["gt_dir"] = gt_dir;
+      result["gt"] = ImageSetHash(ListImagesByStem(gt_dir));
+    }
+    result["options"] = {{"niqe_gray", niqe_gray}, {"arniqa_downscale", arniqa_downscale}};
+    result["environment"] = EnvironmentJson("cpu");
+    std::printf("protocol %s: %s\n%s", proto.name.c_str(), proto.description.c_str(),
+                summary.Table().c_str());
+    for (const std::string& m : proto.metrics) {
+      if (evaluator.IsAbsent(m)) {
+        std::printf("%s: absent (no weights found; see tools/README.md)\n", m.c_str());
+      }
+    }
+    if (!out.empty()) {
+      WriteJsonFile(out, result);
+      std::printf("wrote %s\n", out.c_str());
+    }
+    return kExitOk;
+  });
+}
+
+}  // namespace wsnerf

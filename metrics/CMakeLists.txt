@@ -1,0 +1,31 @@
+wsnerf_library(wsnerf_metrics
+  SOURCES
+    arniqa.cc image_set.cc lpips.cc metric_registry.cc niqe.cc protocol.cc psnr.cc ssim.cc
+  DEPS
+    wsnerf_core ${OpenCV_LIBS} Eigen3::Eigen)
+
+# Small, hand-checkable cases of every stage.
+wsnerf_test(wsnerf_metrics_test
+  SOURCES
+    arniqa_test.cc lpips_test.cc niqe_test.cc protocol_test.cc psnr_test.cc ssim_test.cc
+  DEPS wsnerf_metrics
+  LABELS unit)
+
+# Reference values: the SSIM/PSNR table, NIQE of the official code, the ARNIQA fixture's score
+# computed independently by tools/make_arniqa_fixture.py (PyTorch).
+wsnerf_test(wsnerf_metrics_calibration_test
+  SOURCES calibration_test.cc
+  DEPS wsnerf_metrics
+  LABELS calibration)
+
+# `wsnerf eval` / `wsnerf niqe-fit` end to end on the calibration images.
+wsnerf_test(wsnerf_metrics_e2e_test
+  SOURCES metrics_e2e_test.cc
+  DEPS wsnerf_core
+  LABELS e2e)
+if(TARGET wsnerf_metrics_e2e_test)
+  target_compile_definitions(wsnerf_metrics_e2e_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
+  add_dependencies(wsnerf_metrics_e2e_test wsnerf)
+endif()
+
+wsnerf_benchmark(wsnerf_metrics_bench SOURCES metrics_bench.cc DEPS wsnerf_metrics)

@@ -1,0 +1,54 @@
+#include "metrics/metric_registry.h"
+
+#include "core/error.h"
+
+namespace wsnerf {
+
+const std::vector<MetricInfo>& MetricRegistry() {
+  using M = MetricMode;
+  using D = MetricDirection;
+  static const std::vector<MetricInfo> kMetrics = {
+      {"psnr", "PSNR", M::kFullReference, D::kHigherIsBetter,
+       "10 log10(1/MSE), MSE pooled over pixels and channels, [0,1] (skimage, Deblur-NeRF)", ""},
+      {"psnr_chmean", "PSNR(ch)", M::kFullReference, D::kHigherIsBetter,
+       "mean of per-channel PSNRs (3DGS image_utils.psnr, DeepDeblurRF)", ""},
+      {"ssim_deblurnerf", "SSIM", M::kFullReference, D::kHigherIsBetter,
+       "Deblur-NeRF/BAD-NeRF metrics.py: [-1,1], skimage<=0.19 defaults (uniform 7, sample cov, "
+       "range 2), mean over channels",
+       ""},
+      {"ssim_gauss", "SSIM", M::kFullReference, D::kHigherIsBetter,
+       "Gaussian 11/1.5, population covariance, range 1, valid, mean over RGB (pytorch_msssim, "
+       "nerfbaselines)",
+       ""},
+      {"ssim_matlab", "SSIM(M)", M::kFullReference, D::kHigherIsBetter,
+       "MATLAB ssim_index.m on rgb2gray of the 8-bit image, L=255, Gaussian 11 valid", ""},
+      {"lpips_alex", "LPIPS", M::kFullReference, D::kLowerIsBetter,
+       "LPIPS v0.1 AlexNet (richzhang/PerceptualSimilarity), inputs in [-1,1]",
+       "lpips_alex.safetensors"},
+      {"lpips_vgg", "LPIPS(vgg)", M::kFullReference, D::kLowerIsBetter,
+       "LPIPS v0.1 VGG16 (richzhang/PerceptualSimilarity), inputs in [-1,1]",
+       "lpips_vgg.safetensors"},
+      {"niqe", "NIQE", M::kNoReference, D::kLowerIsBetter,
+       "official MATLAB release (utlive/niqe): rgb2gray rounded, 96x96 blocks, pristine model",
+       "niqe_modelparameters.mat"},
+      {"arniqa", "ARNIQA", M::kNoReference, D::kHigherIsBetter,
+       "ARNIQA ResNet-50 two scales, KonIQ regressor, (s-1)/99 (pyiqa default)",
+       "arniqa_koniq.onnx"},
+  };
+  return kMetrics;
+}
+
+const MetricInfo& FindMetric(const std::string& name) {
+  std::string known;
+  for (const MetricInfo& m : MetricRegistry()) {
+    if (m.name == name) return m;
+    known += (known.empty() ? "" : ", ") + m.name;
+  }
+  throw UserError("unknown metric '" + name + "' (known: " + known + ")");
+}
+
+bool HigherIsBetter(const std::string& metric) {
+  return FindMetric(metric).direction == MetricDirection::kHigherIsBetter;
+}
+
+}  // namespace wsnerf
