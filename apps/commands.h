@@ -19,6 +19,8 @@ const Command* FindCommand(const std::string& name);
 
 int RunHelpCommand(int argc, char** argv);
 int RunVersionCommand(int argc, char** argv);
+int RunGenerateCommand(int argc, char** argv);
+int RunColmapCommand(int argc, char** argv);
 int RunNiqeFitCommand(int argc, char** argv);
 int RunEvalCommand(int argc, char** argv);
 int RunModelsCommand(int argc, char** argv);

@@ -24,7 +24,8 @@ ColmapVersion DetectColmapVersion(const std::string& exe);
 
 // Option names for the detected version.
 struct ColmapOptionNames {
-  std::string extraction_use_gpu, matching_use_gpu, guided_matching;
+  std::string extraction_use_gpu, extraction_num_threads, extraction_max_image_size;
+  std::string matching_use_gpu, matching_num_threads, guided_matching;
 };
 ColmapOptionNames ColmapOptionNamesFor(const ColmapVersion& version);
 
@@ -41,7 +42,11 @@ struct ColmapRunOptions {
   int num_threads = -1;               // -1 = colmap default
   int max_image_size = 0;             // 0 = colmap default
   std::string workspace;              // default DIR/colmap_work
-  bool write_outputs = true;          // sparse/0, poses_bounds.npy, transforms.json into DIR
+  // Where sparse/0, poses_bounds.npy and transforms.json go. Empty: the scene folder when it has
+  // no pose file yet, else DIR/colmap_<mode>/ (so that a generated scene's exact poses are
+  // never overwritten by estimates).
+  std::string output_dir;
+  bool write_outputs = true;
   bool quiet = true;                  // colmap's own output goes to workspace/colmap_log.txt
   void Check() const;
 };
@@ -53,6 +58,8 @@ struct ColmapRunResult {
   std::vector<std::string> failed;           // names that did not
   Scene scene;                               // registered views only, estimated poses
   std::string sparse_dir;                    // model that was read
+  std::string output_dir;                    // where the outputs went (empty: not written)
+  bool wrote_pose_files = false;             // poses_bounds/transforms need every view registered
   double seconds = 0;
 };
 // dir is a BlurRF or LLFF scene folder. UserError if colmap is missing or no model results.

@@ -5,6 +5,9 @@
 //
 // Output layout under GeneratorOptions::out_dir:
 //   OUT/generator.json                  resolved options and preset, list of scenes, timings
+// Splits and roles: motion, defocus, sb get preset.test_scenes test + preset.train_scenes train
+// scenes; real gets test scenes only (its 2D networks are the motion ones, as DeepDeblurRF uses
+// its motion weights on real data).
 //   OUT/preview.png                     one row per split: blurry | sharp pairs of a few views
 //   OUT/<split>/test/<scene>/           scenes for evaluating radiance fields  (split = motion |
 //   OUT/<split>/train/<scene>/          scenes for training the 2D networks     defocus | sb | real)
@@ -18,8 +21,9 @@
 //   hold=8              empty file (BlurRF convention)
 //   poses_bounds.npy    exact generator poses, LLFF Nx17, N = 34, sorted view order
 //   transforms.json     the same poses (nerfstudio, OpenGL axes) with file paths
-//   generator.json      every sampled parameter: seeds, objects, lights, per-view trajectory,
-//                       focus/aperture, ISO, shot/read noise, saturation alpha, timings
+//   generator.json      every sampled parameter: seeds, objects, lights, exposure, per-view
+//                       trajectory, focus/aperture, ISO, shot/read noise, saturation alpha (no
+//                       timings or thread counts: a seed gives byte-identical scene folders)
 //   linear/             (only with write_linear_exr) blur_NNN.exr, sharp_NNN.exr, depth_NNN.exr,
 //                       sat_NNN.png: linear radiance before the realism pipeline, depth, mask
 // NNN is the view index 000..033 in rig order. Read scenes with ReadScene (datasets/scene_io.h).
@@ -42,7 +46,7 @@ struct GeneratorPreset {
   std::string name;
   int width = 128, height = 96;
   int test_scenes = 1;         // per split
-  int train_scenes = 1;        // per split (2D-network training scenes)
+  int train_scenes = 1;        // per split except real (2D-network training scenes)
   int motion_subframes = 15;   // M for motion / SB / real
   int aperture_samples = 16;   // A for defocus / SB
   int pixel_samples = 1;       // primary samples per pixel per sub-frame (stratified jitter)

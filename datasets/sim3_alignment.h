@@ -24,7 +24,7 @@ struct Sim3 {
 };
 
 struct Sim3AlignmentOptions {
-  // Huber loss threshold in target units; <= 0 picks 0.05 * RMS spread of the target points.
+  // Huber loss threshold in target units; <= 0 picks 0.01 * RMS spread of the target points.
   double huber_delta = -1.0;
   // Ceres iterations after the Umeyama start.
   int max_iterations = 200;

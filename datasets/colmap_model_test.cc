@@ -1,0 +1,142 @@
+#include "datasets/colmap_model.h"
+
+#include <gtest/gtest.h>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/testing.h"
+
+namespace wsnerf {
+namespace {
+
+ColmapModel MakeModel() {
+  ColmapModel m;
+  ColmapCamera c;
+  c.camera_id = 1;
+  c.model = "SIMPLE_PINHOLE";
+  c.width = 64;
+  c.height = 48;
+  c.params = {55.5, 32, 24};
+  m.cameras[1] = c;
+  ColmapCamera c2 = c;
+  c2.camera_id = 3;
+  c2.model = "OPENCV";
+  c2.params = {50, 51, 31, 23, 0.01, -0.002, 0.0003, 0.0001};
+  m.cameras[3] = c2;
+  for (uint32_t i = 1; i <= 3; ++i) {
+    ColmapImage im;
+    im.image_id = i * 10;
+    im.camera_id = i == 2 ? 3 : 1;
+    im.camera_from_world_q = Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * i, Eigen::Vector3d(0, 1, 0.2).normalized()));
+    im.camera_from_world_t = Eigen::Vector3d(0.1 * i, 0.2, -0.3);
+    im.name = "view_" + std::to_string(i) + ".png";
+    im.points2d = {{1.5, 2.5}, {10.25, 20.75}};
+    im.point3d_ids = {7, -1};
+    m.images[im.image_id] = im;
+  }
+  ColmapPoint3D p;
+  p.point3d_id = 7;
+  p.xyz = Eigen::Vector3d(0.5, -0.25, 3.0);
+  p.rgb[0] = 10; p.rgb[1] = 200; p.rgb[2] = 30;
+  p.error = 0.7;
+  p.track = {{10, 0}, {20, 0}, {30, 0}};
+  m.points3d[7] = p;
+  return m;
+}
+
+void ExpectSame(const ColmapModel& a, const ColmapModel& b) {
+  ASSERT_EQ(a.cameras.size(), b.cameras.size());
+  for (const auto& [id, c] : a.cameras) {
+    const ColmapCamera& d = b.cameras.at(id);
+    EXPECT_EQ(c.model, d.model);
+    EXPECT_EQ(c.width, d.width);
+    EXPECT_EQ(c.params, d.params);
+  }
+  ASSERT_EQ(a.images.size(), b.images.size());
+  for (const auto& [id, im] : a.images) {
+    const ColmapImage& jm = b.images.at(id);
+    EXPECT_EQ(im.name, jm.name);
+    EXPECT_EQ(im.camera_id, jm.camera_id);
+    EXPECT_NEAR((im.camera_from_world_q.coeffs() - jm.camera_from_world_q.coeffs()).norm(), 0, 1e-15);
+    EXPECT_EQ(im.camera_from_world_t, jm.camera_from_world_t);
+    EXPECT_EQ(im.points2d, jm.points2d);
+    EXPECT_EQ(im.point3d_ids, jm.point3d_ids);
+  }
+  ASSERT_EQ(a.points3d.size(), b.points3d.size());
+  const ColmapPoint3D& p = a.points3d.at(7);
+  const ColmapPoint3D& q = b.points3d.at(7);
+  EXPECT_EQ(p.xyz, q.xyz);
+  EXPECT_EQ(p.track, q.track);
+  EXPECT_EQ(p.rgb[1], q.rgb[1]);
+}
+
+TEST(ColmapModel, BinaryAndTextRoundTrip) {
+  ColmapModel m = MakeModel();
+  const std::string bin = testing::MakeTempDir("colmap_bin");
+  const std::string txt = testing::MakeTempDir("colmap_txt");
+  WriteColmapModel(bin, m, true);
+  WriteColmapModel(txt, m, false);
+  ExpectSame(m, ReadColmapModel(bin));
+  ExpectSame(m, ReadColmapModel(txt));
+}
+
+TEST(ColmapModel, CamerasConvertBothWays) {
+  ColmapModel m = MakeModel();
+  Camera c = ColmapImageCamera(m, m.images.at(20));
+  EXPECT_EQ(c.fx, 50);
+  EXPECT_EQ(c.fy, 51);
+  EXPECT_EQ(c.distortion.k1, 0.01);
+  Eigen::Quaterniond q;
+  Eigen::Vector3d t;
+  ColmapPoseFromCamera(c, &q, &t);
+  EXPECT_NEAR(q.angularDistance(m.images.at(20).camera_from_world_q), 0, 1e-12);
+  EXPECT_LT((t - m.images.at(20).camera_from_world_t).norm(), 1e-12);
+  ColmapCamera back = ColmapCameraFromCamera(c, 3);
+  EXPECT_EQ(back.model, "OPENCV");
+  EXPECT_EQ(back.params, m.cameras.at(3).params);
+}
+
+TEST(ColmapModel, DepthBoundsFromPoints) {
+  ColmapModel m = MakeModel();
+  std::vector<double> near, far;
+  ColmapDepthBounds(m, {10, 20, 30}, &near, &far);
+  ASSERT_EQ(near.size(), 3u);
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_GT(near[i], 0);
+    EXPECT_GT(far[i], near[i]);
+  }
+}
+
+TEST(ColmapModel, RejectsTruncatedAndHostileFiles) {
+  ColmapModel m = MakeModel();
+  const std::string dir = testing::MakeTempDir("colmap_bad");
+  WriteColmapModel(dir, m, true);
+  std::string images = ReadFileToString(dir + "/images.bin");
+  for (size_t cut : {size_t(3), size_t(20), images.size() / 2, images.size() - 1}) {
+    WriteFileAtomic(dir + "/images.bin", images.substr(0, cut));
+    EXPECT_THROW(ReadColmapModel(dir), FileError) << cut;
+  }
+  // A huge count must not allocate or hang.
+  std::string hostile = images;
+  uint64_t huge = ~uint64_t(0) / 2;
+  hostile.replace(0, 8, reinterpret_cast<const char*>(&huge), 8);
+  WriteFileAtomic(dir + "/images.bin", hostile);
+  EXPECT_THROW(ReadColmapModel(dir), FileError);
+  // Unknown camera model id.
+  WriteColmapModel(dir, m, true);
+  std::string cams = ReadFileToString(dir + "/cameras.bin");
+  int32_t bad = 99;
+  cams.replace(8 + 4, 4, reinterpret_cast<const char*>(&bad), 4);
+  WriteFileAtomic(dir + "/cameras.bin", cams);
+  EXPECT_THROW(ReadColmapModel(dir), FileError);
+  // A point referring to a missing image (text).
+  const std::string txt = testing::MakeTempDir("colmap_bad_txt");
+  ColmapModel broken = m;
+  broken.points3d[7].track.push_back({999, 0});
+  WriteColmapModel(txt, broken, false);
+  EXPECT_THROW(ReadColmapModel(txt), FileError);
+  EXPECT_THROW(ReadColmapModel(testing::MakeTempDir("colmap_none")), FileError);
+}
+
+}  // namespace
+}  // namespace wsnerf
