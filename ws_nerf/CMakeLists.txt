@@ -1,8 +1,10 @@
 # ws_nerf: the radiance-field engine (SPEC 5). The kernel/field sources (hash encoding, SH,
 # contraction, occupancy grid, ray marching, compositing, renderer) are owned by the kernels
-# part; the trainer part appends to WSNERF_WS_NERF_TRAINER_SOURCES / _TRAINER_TESTS in the
+# part; the trainer part appends to WSNERF_WS_NERF_TRAINER_SOURCES / _TRAINER_DEPS in the
 # marked block below.
-set(WSNERF_WS_NERF_KERNEL_SOURCES)
+set(WSNERF_WS_NERF_KERNEL_SOURCES
+  hash_encoding.cc sh_encoding.cc contraction.cc field.cc occupancy_grid.cc ray_marching.cc
+  compositing.cc renderer.cc)
 set(WSNERF_WS_NERF_TRAINER_SOURCES)
 set(WSNERF_WS_NERF_TRAINER_TESTS)
 set(WSNERF_WS_NERF_TRAINER_DEPS)
@@ -11,10 +13,24 @@ set(WSNERF_WS_NERF_TRAINER_DEPS)
 # list(APPEND WSNERF_WS_NERF_TRAINER_SOURCES patch_sampler.cc ...)
 # --- end trainer sources ---
 
-set(_ws_nerf_sources ${WSNERF_WS_NERF_KERNEL_SOURCES} ${WSNERF_WS_NERF_TRAINER_SOURCES})
-if(NOT _ws_nerf_sources)
-  return()
+# The kernels/field part is its own library so that its tests build independently of the
+# trainer part; wsnerf_ws_nerf (what other folders link) carries both.
+wsnerf_library(wsnerf_ws_nerf_kernels
+  SOURCES ${WSNERF_WS_NERF_KERNEL_SOURCES}
+  DEPS wsnerf_core wsnerf_torch)
+if(WSNERF_WS_NERF_TRAINER_SOURCES)
+  wsnerf_library(wsnerf_ws_nerf
+    SOURCES ${WSNERF_WS_NERF_TRAINER_SOURCES}
+    DEPS wsnerf_ws_nerf_kernels wsnerf_core wsnerf_torch ${WSNERF_WS_NERF_TRAINER_DEPS})
+else()
+  add_library(wsnerf_ws_nerf INTERFACE)
+  target_link_libraries(wsnerf_ws_nerf INTERFACE wsnerf_ws_nerf_kernels)
 endif()
-wsnerf_library(wsnerf_ws_nerf
-  SOURCES ${_ws_nerf_sources}
-  DEPS wsnerf_core wsnerf_torch ${WSNERF_WS_NERF_TRAINER_DEPS})
+
+# Kernel/field tests (fast: parity, gradcheck, determinism, a tiny fit) and benchmarks.
+wsnerf_test(wsnerf_ws_nerf_kernels_test
+  SOURCES hash_encoding_test.cc sh_encoding_test.cc contraction_test.cc compositing_test.cc
+          ray_marching_test.cc field_test.cc renderer_test.cc
+  DEPS wsnerf_ws_nerf_kernels
+  LABELS unit)
+wsnerf_benchmark(wsnerf_ws_nerf_bench SOURCES kernels_bench.cc DEPS wsnerf_ws_nerf_kernels)

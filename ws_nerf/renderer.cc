@@ -1,0 +1,97 @@
+#include "ws_nerf/renderer.h"
+
+#include "core/error.h"
+#include "ws_nerf/compositing.h"
+#include "ws_nerf/ray_marching.h"
+
+#include <torch/csrc/autograd/grad_mode.h>
+
+#include <cmath>
+
+namespace wsnerf {
+
+void RenderOptions::Check() const {
+  WSNERF_USER_CHECK(std::isfinite(near) && near >= 0, "render.near must be >= 0, got ", near);
+  WSNERF_USER_CHECK(std::isfinite(far) && far > near, "render.far must be > near, got far=", far,
+                    " near=", near);
+  WSNERF_USER_CHECK(max_samples_per_ray >= 1 && max_samples_per_ray <= 4096,
+                    "render.max_samples_per_ray must be in [1, 4096], got ",
+                    max_samples_per_ray);
+  for (int k = 0; k < 3; ++k) {
+    WSNERF_USER_CHECK(std::isfinite(background[k]), "render.background[", k, "] is not finite");
+  }
+}
+
+double RenderStepSize(const RenderOptions& options) {
+  return (options.far - options.near) / options.max_samples_per_ray;
+}
+
+RenderOutput Render(RadianceField& field, const Rays& rays, const RenderOptions& options,
+                    const OccupancyGrid* occupancy) {
+  options.Check();
+  WSNERF_CHECK(rays.origins.defined() && rays.directions.defined(), "rays are empty");
+  const at::Tensor origins = rays.origins.to(at::kFloat);
+  const at::Tensor directions = rays.directions.to(at::kFloat);
+  const int64_t num_rays = origins.size(0);
+  MarchOptions march;
+  march.near = options.near;
+  march.far = options.far;
+  march.max_samples = options.max_samples_per_ray;
+  at::Tensor jitter;
+  if (options.stratified) jitter = at::rand({num_rays}, at::kFloat);
+  at::Tensor occ;
+  int res = 1;
+  if (occupancy != nullptr && options.use_occupancy) {
+    occ = occupancy->binary();
+    res = occupancy->resolution();
+  }
+  const PackedSamples samples = MarchRays(origins.detach(), directions.detach(), march,
+                                          field.options().contraction, jitter, occ, res);
+  const at::Tensor& idx = samples.ray_indices;
+  // Positions carry autograd to the (possibly pose-dependent) origins and directions.
+  at::Tensor pos = origins.index_select(0, idx) +
+                   samples.t.unsqueeze(1) * directions.index_select(0, idx);
+  // World-space step length: dt in units of |d| times |d|.
+  at::Tensor dt = samples.dt * directions.norm(2, 1).index_select(0, idx);
+  const FieldOutput field_out = field.QueryPacked(pos, directions, idx);
+  const CompositeOutput comp =
+      Composite(field_out.sigma, field_out.rgb, samples.t, dt, samples.ray_offsets);
+  RenderOutput out;
+  at::Tensor background = at::tensor({options.background[0], options.background[1],
+                                      options.background[2]}, at::kDouble).to(at::kFloat);
+  out.rgb = comp.rgb + (1 - comp.accumulation).unsqueeze(1) * background;
+  out.depth = comp.depth;
+  out.accumulation = comp.accumulation;
+  out.num_samples = samples.NumSamples();
+  return out;
+}
+
+RenderOutput RenderNoGrad(RadianceField& field, const Rays& rays, const RenderOptions& options,
+                          const OccupancyGrid* occupancy, int64_t chunk_rays) {
+  WSNERF_CHECK(chunk_rays >= 1, "chunk_rays must be >= 1");
+  torch::NoGradGuard no_grad;
+  const int64_t n = rays.Size();
+  std::vector<at::Tensor> rgb, depth, acc;
+  RenderOutput out;
+  for (int64_t b = 0; b < n; b += chunk_rays) {
+    const int64_t e = std::min(n, b + chunk_rays);
+    Rays chunk{rays.origins.slice(0, b, e), rays.directions.slice(0, b, e)};
+    RenderOutput part = Render(field, chunk, options, occupancy);
+    rgb.push_back(part.rgb);
+    depth.push_back(part.depth);
+    acc.push_back(part.accumulation);
+    out.num_samples += part.num_samples;
+  }
+  if (n == 0) {
+    out.rgb = at::zeros({0, 3}, at::kFloat);
+    out.depth = at::zeros({0}, at::kFloat);
+    out.accumulation = at::zeros({0}, at::kFloat);
+    return out;
+  }
+  out.rgb = at::cat(rgb);
+  out.depth = at::cat(depth);
+  out.accumulation = at::cat(acc);
+  return out;
+}
+
+}  // namespace wsnerf
