@@ -12,6 +12,7 @@ import json
 import os
 import tempfile
 import time
+import warnings
 
 import cv2
 import numpy as np
@@ -23,6 +24,7 @@ def read_rgb01(path):
 
 
 def main():
+    warnings.simplefilter("ignore", FutureWarning)  # multichannel= is what Deblur-NeRF calls
     tmp = tempfile.gettempdir()
     ap = argparse.ArgumentParser()
     ap.add_argument("pred", nargs="?", default=os.path.join(tmp, "wsnerf_metrics_bench_pred.png"))
@@ -40,12 +42,14 @@ def main():
     }
     for name, fn in variants.items():
         value = fn()  # warm-up
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(args.repeat):
             fn()
         ms = (time.perf_counter() - t0) / args.repeat * 1e3
+        cpu_ms = (time.process_time() - c0) / args.repeat * 1e3
         print(json.dumps({"bench": f"skimage_{name}", "ms_per_iter": round(ms, 4),
-                          "value": float(value), "shape": list(pred.shape)}))
+                          "cpu_ms_per_iter": round(cpu_ms, 4), "value": float(value),
+                          "shape": list(pred.shape)}))
 
 
 if __name__ == "__main__":

@@ -176,3 +176,21 @@ TEST(Lpips, MalformedWeightsAreErrors) {
 
 }  // namespace
 }  // namespace wsnerf
+
+namespace wsnerf {
+namespace {
+
+// tools/export_weights.py has its own safetensors writer: its output must load here.
+TEST(ExportWeights, PythonWriterOutputLoads) {
+  const SafetensorsFile f = ReadSafetensors(std::string(WSNERF_SOURCE_DIR) +
+                                            "/metrics/testdata/python_writer.safetensors");
+  const at::Tensor& lin = f.Get("lin0.model.1.weight", {1, 4, 1, 1});
+  EXPECT_TRUE(at::equal(lin.view({-1}), at::arange(4, at::kFloat) / 8));
+  const at::Tensor& bias = f.Get("net.slice1.0.bias", {2});
+  EXPECT_EQ(bias.scalar_type(), at::kDouble);
+  EXPECT_EQ(bias[1].item<double>(), -2.0);
+  EXPECT_EQ(f.metadata.at("source"), "tools/export_weights.py write_safetensors");
+}
+
+}  // namespace
+}  // namespace wsnerf

@@ -4,6 +4,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include <opencv2/core.hpp>
+
 #include <filesystem>
 
 #include "core/bench_reporter.h"
@@ -46,18 +48,35 @@ void SetPixelRate(benchmark::State& state, double pixels) {
       benchmark::Counter(pixels * 1e-6, benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// Second argument: OpenCV threads (0 = its default pool, 1 = everything on the calling thread,
+// the fair comparison with single-threaded scikit-image).
+class ScopedCvThreads {
+ public:
+  explicit ScopedCvThreads(int threads) : saved_(cv::getNumThreads()) {
+    if (threads > 0) cv::setNumThreads(threads);
+  }
+  ~ScopedCvThreads() { cv::setNumThreads(saved_); }
+
+ private:
+  int saved_;
+};
+
 void BM_Ssim(benchmark::State& state) {
   const auto convention = static_cast<SsimConvention>(state.range(0));
+  const ScopedCvThreads threads(static_cast<int>(state.range(1)));
   const BenchPair& p = Pair();
-  state.SetLabel(SsimConventionName(convention));
+  state.SetLabel(SsimConventionName(convention) +
+                 (state.range(1) == 1 ? " 1 thread" : " default threads"));
   for (auto _ : state) benchmark::DoNotOptimize(Ssim(p.pred, p.gt, convention));
   SetPixelRate(state, kWidth * kHeight);
 }
 BENCHMARK(BM_Ssim)
-    ->Arg(static_cast<int>(SsimConvention::kDeblurNerf))
-    ->Arg(static_cast<int>(SsimConvention::kGauss))
-    ->Arg(static_cast<int>(SsimConvention::kMatlab))
-    ->Unit(benchmark::kMillisecond);
+    ->ArgsProduct({{static_cast<int>(SsimConvention::kDeblurNerf),
+                    static_cast<int>(SsimConvention::kGauss),
+                    static_cast<int>(SsimConvention::kMatlab)},
+                   {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_Psnr(benchmark::State& state) {
   const BenchPair& p = Pair();
@@ -68,11 +87,12 @@ BENCHMARK(BM_Psnr)->Unit(benchmark::kMillisecond);
 
 void BM_Niqe(benchmark::State& state) {
   static const NiqeModel model = ReadNiqeModel(testing::SharedData("niqe/modelparameters.mat"));
+  const ScopedCvThreads threads(static_cast<int>(state.range(0)));
   const BenchPair& p = Pair();
   for (auto _ : state) benchmark::DoNotOptimize(Niqe(p.pred, model));
   SetPixelRate(state, kWidth * kHeight);
 }
-BENCHMARK(BM_Niqe)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Niqe)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_LpipsRandomWeights(benchmark::State& state) {
   const auto net = static_cast<LpipsNet>(state.range(0));
@@ -88,7 +108,8 @@ void BM_LpipsRandomWeights(benchmark::State& state) {
 BENCHMARK(BM_LpipsRandomWeights)
     ->Arg(static_cast<int>(LpipsNet::kAlex))
     ->Arg(static_cast<int>(LpipsNet::kVgg))
-    ->Unit(benchmark::kMillisecond);
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace wsnerf

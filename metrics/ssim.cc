@@ -70,13 +70,14 @@ constexpr double kGrayB = 0.114020904255103;
 // Rounds half away from zero, as MATLAB's round and its uint8 conversions.
 inline double MatlabRound(double v) { return std::round(v); }
 
-std::vector<cv::Mat> ToChannels(const at::Tensor& hwc, const SsimParams& p) {
+// The image SSIM works on: HxW with C channels (CV_64FC(C)) after the value transform, or the
+// MATLAB gray image (one channel, 0..255).
+cv::Mat ToSsimImage(const at::Tensor& hwc, const SsimParams& p) {
   at::Tensor t = hwc.to(at::kCPU, at::kDouble).contiguous();
   const int h = static_cast<int>(t.size(0));
   const int w = static_cast<int>(t.size(1));
   const int c = static_cast<int>(t.size(2));
   const double* src = t.data_ptr<double>();
-  std::vector<cv::Mat> out;
   if (p.color == SsimParams::Color::kMatlabGray) {
     WSNERF_USER_CHECK(c == 3 || c == 1, "ssim_matlab: needs 1 or 3 channels, got ", c);
     cv::Mat gray(h, w, CV_64F);
@@ -94,21 +95,15 @@ std::vector<cv::Mat> ToChannels(const at::Tensor& hwc, const SsimParams& p) {
         }
       }
     }
-    out.push_back(gray);
-    return out;
+    return gray;
   }
-  for (int k = 0; k < c; ++k) {
-    cv::Mat m(h, w, CV_64F);
-    for (int y = 0; y < h; ++y) {
-      double* row = m.ptr<double>(y);
-      const double* s = src + static_cast<int64_t>(y) * w * c + k;
-      for (int x = 0; x < w; ++x) {
-        double v = p.value_scale * s[static_cast<int64_t>(x) * c] + p.value_offset;
-        if (p.round_values) v = std::round(v);
-        row[x] = v;
-      }
-    }
-    out.push_back(m);
+  WSNERF_USER_CHECK(c >= 1 && c <= 4, "ssim: needs 1 to 4 channels, got ", c);
+  const cv::Mat view(h, w, CV_64FC(c), const_cast<double*>(src));
+  cv::Mat out;
+  view.convertTo(out, CV_64F, p.value_scale, p.value_offset);
+  if (p.round_values) {
+    double* d = out.ptr<double>();
+    for (size_t i = 0; i < out.total() * c; ++i) d[i] = std::round(d[i]);
   }
   return out;
 }
@@ -129,51 +124,55 @@ cv::Mat Kernel1d(const SsimParams& p) {
   return k;
 }
 
-// Mean SSIM of one channel.
-double ChannelSsim(const cv::Mat& x, const cv::Mat& y, const SsimParams& p, const cv::Mat& kernel) {
+// Mean SSIM of each channel of x and y (CV_64FC(C)).
+std::vector<double> ChannelSsims(const cv::Mat& x, const cv::Mat& y, const SsimParams& p) {
   int border = cv::BORDER_REFLECT;  // irrelevant for the valid region, which is cropped below
   if (p.border == SsimParams::Border::kReflectSame) border = cv::BORDER_REFLECT_101;
   if (p.border == SsimParams::Border::kZeroSame) border = cv::BORDER_CONSTANT;
-  auto filter = [&](const cv::Mat& in) {
-    cv::Mat out;
-    if (p.window == SsimParams::Window::kUniform) {
-      cv::boxFilter(in, out, CV_64F, cv::Size(p.window_size, p.window_size), cv::Point(-1, -1),
-                    true, border);
-    } else {
-      cv::sepFilter2D(in, out, CV_64F, kernel, kernel, cv::Point(-1, -1), 0.0, border);
+  const cv::Mat kernel = Kernel1d(p);
+  // The five local moments, filtered in parallel (each is one separable pass over C channels).
+  const cv::Mat inputs[5] = {x, y, x.mul(x), y.mul(y), x.mul(y)};
+  cv::Mat m[5];
+  cv::parallel_for_(cv::Range(0, 5), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      if (p.window == SsimParams::Window::kUniform) {
+        cv::boxFilter(inputs[i], m[i], CV_64F, cv::Size(p.window_size, p.window_size),
+                      cv::Point(-1, -1), true, border);
+      } else {
+        cv::sepFilter2D(inputs[i], m[i], CV_64F, kernel, kernel, cv::Point(-1, -1), 0.0, border);
+      }
     }
-    return out;
-  };
-  const cv::Mat ux = filter(x);
-  const cv::Mat uy = filter(y);
-  const cv::Mat uxx = filter(x.mul(x));
-  const cv::Mat uyy = filter(y.mul(y));
-  const cv::Mat uxy = filter(x.mul(y));
+  });
+  const int cn = x.channels();
   const double np = static_cast<double>(p.window_size) * p.window_size;
   const double cov_norm = p.sample_covariance ? np / (np - 1.0) : 1.0;
   const double c1 = (p.k1 * p.data_range) * (p.k1 * p.data_range);
   const double c2 = (p.k2 * p.data_range) * (p.k2 * p.data_range);
   const int r = p.border == SsimParams::Border::kValid ? p.window_size / 2 : 0;
-  double sum = 0.0;
+  std::vector<double> sums(cn, 0.0);
   for (int row = r; row < x.rows - r; ++row) {
-    const double* pux = ux.ptr<double>(row);
-    const double* puy = uy.ptr<double>(row);
-    const double* puxx = uxx.ptr<double>(row);
-    const double* puyy = uyy.ptr<double>(row);
-    const double* puxy = uxy.ptr<double>(row);
+    const double* pux = m[0].ptr<double>(row);
+    const double* puy = m[1].ptr<double>(row);
+    const double* puxx = m[2].ptr<double>(row);
+    const double* puyy = m[3].ptr<double>(row);
+    const double* puxy = m[4].ptr<double>(row);
     for (int col = r; col < x.cols - r; ++col) {
-      const double mx = pux[col], my = puy[col];
-      const double vx = cov_norm * (puxx[col] - mx * mx);
-      const double vy = cov_norm * (puyy[col] - my * my);
-      const double vxy = cov_norm * (puxy[col] - mx * my);
-      const double luminance = (2.0 * mx * my + c1) / (mx * mx + my * my + c1);
-      double cs = (2.0 * vxy + c2) / (vx + vy + c2);
-      if (p.relu_cs && cs < 0.0) cs = 0.0;
-      sum += luminance * cs;
+      for (int k = 0; k < cn; ++k) {
+        const int i = col * cn + k;
+        const double mx = pux[i], my = puy[i];
+        const double vx = cov_norm * (puxx[i] - mx * mx);
+        const double vy = cov_norm * (puyy[i] - my * my);
+        const double vxy = cov_norm * (puxy[i] - mx * my);
+        const double luminance = (2.0 * mx * my + c1) / (mx * mx + my * my + c1);
+        double cs = (2.0 * vxy + c2) / (vx + vy + c2);
+        if (p.relu_cs && cs < 0.0) cs = 0.0;
+        sums[k] += luminance * cs;
+      }
     }
   }
   const double count = static_cast<double>(x.rows - 2 * r) * static_cast<double>(x.cols - 2 * r);
-  return sum / count;
+  for (double& v : sums) v /= count;
+  return sums;
 }
 
 }  // namespace
@@ -185,20 +184,14 @@ double Ssim(const at::Tensor& pred, const at::Tensor& gt, const SsimParams& para
                     "ssim: image ", pred.size(0), "x", pred.size(1),
                     " is smaller than the ", params.window_size, "x", params.window_size,
                     " window");
-  WSNERF_USER_CHECK(at::isfinite(pred).all().item<bool>() && at::isfinite(gt).all().item<bool>(),
-                    "ssim: non-finite pixel values");
-  const std::vector<cv::Mat> xs = ToChannels(pred, params);
-  const std::vector<cv::Mat> ys = ToChannels(gt, params);
-  const cv::Mat kernel = Kernel1d(params);
-  std::vector<double> per_channel(xs.size());
-  cv::parallel_for_(cv::Range(0, static_cast<int>(xs.size())), [&](const cv::Range& range) {
-    for (int c = range.start; c < range.end; ++c) {
-      per_channel[c] = ChannelSsim(xs[c], ys[c], params, kernel);
-    }
-  });
+  const std::vector<double> per_channel =
+      ChannelSsims(ToSsimImage(pred, params), ToSsimImage(gt, params), params);
   double sum = 0.0;
   for (double v : per_channel) sum += v;
-  return sum / static_cast<double>(per_channel.size());
+  const double mean = sum / static_cast<double>(per_channel.size());
+  // NaN/Inf pixels propagate into the mean; checking the result costs nothing.
+  WSNERF_USER_CHECK(std::isfinite(mean), "ssim: non-finite pixel values");
+  return mean;
 }
 
 double Ssim(const at::Tensor& pred, const at::Tensor& gt, SsimConvention convention) {
