@@ -1,12 +1,26 @@
 # The wsnerf executable: main(), the subcommand table and one <name>_command.cc per subcommand.
 file(GLOB WSNERF_COMMAND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_command.cc)
+# The library each subcommand needs; a subcommand whose library is not built (see
+# WSNERF_FOLDERS) is left out of the executable and of its table.
+set(WSNERF_COMMAND_LIBRARIES
+    eval:wsnerf_metrics niqe_fit:wsnerf_metrics generate:wsnerf_datasets colmap:wsnerf_datasets
+    train:wsnerf_methods render:wsnerf_methods)
+foreach(entry ${WSNERF_COMMAND_LIBRARIES})
+  string(REPLACE ":" ";" pair ${entry})
+  list(GET pair 0 command)
+  list(GET pair 1 lib)
+  if(NOT TARGET ${lib})
+    list(REMOVE_ITEM WSNERF_COMMAND_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${command}_command.cc)
+  endif()
+endforeach()
 add_executable(wsnerf main.cc commands.cc cli.cc ${WSNERF_COMMAND_SOURCES})
 target_link_libraries(wsnerf PRIVATE wsnerf_core CLI11::CLI11 ${OpenCV_LIBS})
 # Libraries of the other folders join as they are built.
-foreach(lib wsnerf_metrics wsnerf_datasets wsnerf_ws_nerf wsnerf_methods wsnerf_baselines_adapters
-            wsnerf_reports)
-  if(TARGET ${lib})
-    target_link_libraries(wsnerf PRIVATE ${lib})
+foreach(folder metrics datasets ws_nerf methods baselines_adapters reports)
+  if(TARGET wsnerf_${folder})
+    target_link_libraries(wsnerf PRIVATE wsnerf_${folder})
+    string(TOUPPER ${folder} upper)
+    target_compile_definitions(wsnerf PRIVATE WSNERF_HAVE_${upper})
   endif()
 endforeach()
 wsnerf_target_options(wsnerf)

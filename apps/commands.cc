@@ -3,17 +3,33 @@
 namespace wsnerf {
 
 const std::vector<Command>& Commands() {
-  // SPEC section 9 order. A subcommand appears here only once it is built.
+  // SPEC section 9 order. A subcommand appears here only when the library behind it is built
+  // (WSNERF_HAVE_<FOLDER> comes from apps/CMakeLists.txt).
   static const std::vector<Command> kCommands = {
       {"help", "List the subcommands, or show one's options: wsnerf help <name>", RunHelpCommand},
       {"version", "Versions of wsnerf and its libraries, BLAS, threads, device, colmap",
        RunVersionCommand},
+#ifdef WSNERF_HAVE_DATASETS
       {"generate", "Generate BlurRF-like scenes (motion, defocus, sb, real) with exact poses",
        RunGenerateCommand},
+#endif
+#ifdef WSNERF_HAVE_DATASETS
       {"colmap", "Estimate poses with COLMAP; --gt reports ATE after a Sim(3) fit", RunColmapCommand},
+#endif
+#ifdef WSNERF_HAVE_METRICS
       {"niqe-fit", "Fit a NIQE pristine model from a folder of sharp images", RunNiqeFitCommand},
+#endif
+#ifdef WSNERF_HAVE_METHODS
+      {"train", "Train a method (nerf, bad-nerf, sharp-oracle, ...) on a scene into a run directory",
+       RunTrainCommand},
+#endif
+#ifdef WSNERF_HAVE_METHODS
+      {"render", "Render the test or training views of a trained run", RunRenderCommand},
+#endif
+#ifdef WSNERF_HAVE_METRICS
       {"eval", "Evaluate renders vs ground truth under a metric protocol (blurrf, real, ...)",
        RunEvalCommand},
+#endif
       {"models", "List the weight files found in --models DIR (or $WSNERF_MODELS) with sha256",
        RunModelsCommand},
       {"quick", "The main job: run every available stage of the quick preset", RunQuickCommand},

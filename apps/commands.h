@@ -22,6 +22,8 @@ int RunVersionCommand(int argc, char** argv);
 int RunGenerateCommand(int argc, char** argv);
 int RunColmapCommand(int argc, char** argv);
 int RunNiqeFitCommand(int argc, char** argv);
+int RunTrainCommand(int argc, char** argv);
+int RunRenderCommand(int argc, char** argv);
 int RunEvalCommand(int argc, char** argv);
 int RunModelsCommand(int argc, char** argv);
 int RunQuickCommand(int argc, char** argv);

@@ -9,6 +9,7 @@
 
 #include "apps/cli.h"
 #include "apps/commands.h"
+#include "core/environment.h"
 #include "core/error.h"
 
 int main(int argc, char** argv) {
@@ -31,6 +32,7 @@ int main(int argc, char** argv) {
   args.push_back(program.data());
   for (int i = 2; i < argc; ++i) args.push_back(argv[i]);
   try {
+    UseAllCores();  // --threads N of a subcommand may lower it afterwards
     return command->run(static_cast<int>(args.size()), args.data());
   } catch (const UserError& e) {
     std::cerr << "error: " << e.what() << "\n";

@@ -1,9 +1,15 @@
 set(WSNERF_SHARED_DATA_DEFAULT "${CMAKE_SOURCE_DIR}/../shared/data"
     CACHE PATH "Reference data folder the tests read (never copied into the repository)")
 
-# Compile options for project code: warnings on, sanitizers when asked.
+option(WSNERF_PCH "Precompile the ATen and JSON headers once per target (faster builds)" ON)
+
+# Compile options for project code: warnings on, sanitizers when asked, precompiled headers.
 function(wsnerf_target_options target)
   target_compile_options(${target} PRIVATE -Wall -Wextra)
+  if(WSNERF_PCH)
+    # Parsing <ATen/ATen.h> costs ~5 s per translation unit; a precompiled header pays it once.
+    target_precompile_headers(${target} PRIVATE <ATen/ATen.h> <nlohmann/json.hpp>)
+  endif()
   if(WSNERF_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=${WSNERF_SANITIZE} -fno-omit-frame-pointer)
     target_link_options(${target} PRIVATE -fsanitize=${WSNERF_SANITIZE})

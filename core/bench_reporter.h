@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <vector>
 
+#include "core/environment.h"
+
 namespace wsnerf {
 
 // Prints one JSON line per benchmark in addition to the console table.
@@ -28,6 +30,7 @@ class JsonLineReporter : public benchmark::ConsoleReporter {
 // Use instead of BENCHMARK_MAIN().
 #define WSNERF_BENCHMARK_MAIN()                          \
   int main(int argc, char** argv) {                      \
+    ::wsnerf::UseAllCores();                             \
     benchmark::Initialize(&argc, argv);                  \
     ::wsnerf::JsonLineReporter reporter;                 \
     benchmark::RunSpecifiedBenchmarks(&reporter);        \

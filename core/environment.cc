@@ -5,7 +5,9 @@
 #include <link.h>
 #include <torch/csrc/api/include/torch/version.h>
 
+#include <cstdlib>
 #include <string>
+#include <thread>
 
 #ifndef WSNERF_VERSION
 #define WSNERF_VERSION "unknown"
@@ -44,6 +46,12 @@ std::string BlasLibrary() {
 }
 
 int NumThreads() { return at::get_num_threads(); }
+
+void UseAllCores() {
+  if (std::getenv("OMP_NUM_THREADS") != nullptr) return;
+  const unsigned cores = std::thread::hardware_concurrency();
+  if (cores > 0) at::set_num_threads(static_cast<int>(cores));
+}
 
 Json EnvironmentJson(const std::string& device) {
   return Json{{"wsnerf_version", ProjectVersion()},

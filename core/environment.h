@@ -12,6 +12,9 @@ std::string GitCommit();           // from the build, "unknown" outside a git ch
 std::string LibtorchVersion();
 std::string BlasLibrary();         // resolved libblas.so.3 path, e.g. ".../openblas-pthread/..."
 int NumThreads();
+// libtorch defaults to the number of *physical* cores it detects, which is 1 on some 2-vCPU
+// machines; use every core the process may run on unless OMP_NUM_THREADS says otherwise.
+void UseAllCores();
 // Environment block of results.json.
 Json EnvironmentJson(const std::string& device);
 
