@@ -1,0 +1,30 @@
+# methods: the method registry (named configurations of the ws_nerf engine), training presets
+# and the run orchestration of `wsnerf train` / `wsnerf render` (run directory, results.json).
+if(NOT TARGET wsnerf_ws_nerf OR NOT TARGET wsnerf_datasets OR NOT TARGET wsnerf_metrics)
+  message(STATUS "methods: skipped until ws_nerf, datasets and metrics are built")
+  return()
+endif()
+
+wsnerf_library(wsnerf_methods
+  SOURCES method_registry.cc presets.cc run_method.cc
+  DEPS wsnerf_ws_nerf wsnerf_datasets wsnerf_metrics wsnerf_core)
+
+wsnerf_test(wsnerf_methods_test
+  SOURCES run_method_test.cc
+  DEPS wsnerf_methods wsnerf_ws_nerf_testing
+  LABELS unit)
+
+# Tiny end-to-end training runs (nerf and bad-nerf on an analytic scene, results.json, render).
+wsnerf_test(wsnerf_methods_e2e_test
+  SOURCES methods_e2e_test.cc
+  DEPS wsnerf_methods wsnerf_ws_nerf_testing
+  LABELS e2e
+  TIMEOUT 600)
+
+# Quality check on the quick preset's motion scenes (minutes per method): `slow` label, not CI.
+#   ctest --test-dir build -L slow -R Quality --output-on-failure
+wsnerf_test(wsnerf_methods_quality_test
+  SOURCES methods_quality_test.cc
+  DEPS wsnerf_methods
+  LABELS slow
+  TIMEOUT 7200)

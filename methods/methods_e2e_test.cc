@@ -1,0 +1,78 @@
+// Tiny end-to-end training runs on the analytic plane scene (a few hundred iterations at most):
+// the loss must fall and the test-view PSNR must beat the initial one; also prints the training
+// throughput with n = 7 virtual cameras as a JSON line.
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+
+#include "core/json_config.h"
+#include "core/testing.h"
+#include "datasets/scene_io.h"
+#include "methods/run_method.h"
+#include "ws_nerf/trainer_test_scene.h"
+
+namespace wsnerf {
+namespace {
+
+std::string BlurryPlaneScene() {
+  static const std::string dir = [] {
+    const std::string d = wsnerf::testing::MakeTempDir("e2e_scene") + "/planes/blurry";
+    testing::PlaneSceneOptions options;
+    options.width = 64;
+    options.height = 48;
+    options.blur_angle = 0.04;
+    options.blur_shift = 0.03;
+    Scene scene = testing::MakePlaneScene(d, options);
+    WriteScenePoseFiles(d, scene);
+    return d;
+  }();
+  return dir;
+}
+
+TEST(TrainE2e, NerfReducesLossAndBeatsInitialPsnr) {
+  RunRequest request;
+  request.method = "nerf";
+  request.scene_dir = BlurryPlaneScene();
+  request.out_dir = wsnerf::testing::MakeTempDir("e2e_nerf");
+  request.preset = "tiny";
+  request.overrides = {"iterations=200"};
+  RunOutcome outcome = RunMethod(request);
+  const Json& training = outcome.results["training"];
+  std::printf("nerf: loss %.5f -> %.5f, probe PSNR %.2f -> %.2f dB, test PSNR %.2f, %.1f s\n",
+              training["first_loss"].get<double>(), training["last_loss"].get<double>(),
+              training["first_probe_psnr"].get<double>(), training["last_probe_psnr"].get<double>(),
+              outcome.results["mean"]["psnr"].get<double>(),
+              outcome.results["timings"]["train_seconds"].get<double>());
+  EXPECT_LT(training["last_loss"].get<double>(), 0.5 * training["first_loss"].get<double>());
+  EXPECT_GT(training["last_probe_psnr"].get<double>(),
+            training["first_probe_psnr"].get<double>() + 5.0);
+  EXPECT_GT(outcome.results["mean"]["psnr"].get<double>(),
+            training["first_probe_psnr"].get<double>() + 5.0);
+}
+
+TEST(TrainE2e, BadNerfWithSevenVirtualCamerasTrains) {
+  RunRequest request;
+  request.method = "bad-nerf";
+  request.scene_dir = BlurryPlaneScene();
+  request.out_dir = wsnerf::testing::MakeTempDir("e2e_bad_nerf");
+  request.preset = "tiny";
+  request.overrides = {"iterations=100", "trajectory.num_virtual_cameras=7"};
+  RunOutcome outcome = RunMethod(request);
+  const Json& training = outcome.results["training"];
+  const Json& timings = outcome.results["timings"];
+  std::printf("{\"bench\":\"train_e2e\",\"method\":\"bad-nerf\",\"virtual_cameras\":7,"
+              "\"pixels_per_iteration\":%d,\"rays_per_s\":%.0f,\"train_seconds\":%.2f,"
+              "\"iterations\":%d}\n",
+              training["rays_per_iteration"].get<int>() / 7,
+              timings["rays_per_second"].get<double>(), timings["train_seconds"].get<double>(),
+              training["iterations"].get<int>());
+  EXPECT_EQ(training["virtual_cameras"], 7);
+  EXPECT_LT(training["last_loss"].get<double>(), 0.5 * training["first_loss"].get<double>());
+  EXPECT_GT(training["last_probe_psnr"].get<double>(),
+            training["first_probe_psnr"].get<double>() + 3.0);
+}
+
+}  // namespace
+}  // namespace wsnerf

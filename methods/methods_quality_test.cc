@@ -1,0 +1,81 @@
+// Quality check (label `slow`, minutes per method on 2 cores): on the quick preset's motion-blur
+// test scenes, sharp-oracle > bad-nerf > nerf in test-view PSNR on every scene, and
+// sharp-oracle >= 22 dB. Scenes come from WSNERF_QUALITY_SCENES (a folder of scene folders, e.g.
+// OUT/motion/test of `wsnerf generate --preset quick`) or are generated into a temp folder.
+// Extra --set overrides for every run: WSNERF_QUALITY_SET="iterations=3000;...".
+// Prints a PSNR table with iterations and wall time per method.
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+#include "core/testing.h"
+#include "datasets/generator.h"
+#include "methods/run_method.h"
+
+namespace wsnerf {
+namespace {
+namespace fs = std::filesystem;
+
+std::vector<std::string> QualityScenes() {
+  std::string root;
+  if (const char* env = std::getenv("WSNERF_QUALITY_SCENES")) {
+    root = env;
+  } else {
+    GeneratorOptions options;
+    options.preset = "quick";
+    options.splits = {BlurSplit::kMotion};
+    options.out_dir = wsnerf::testing::MakeTempDir("quality_data");
+    options.write_preview = false;
+    Generate(options);
+    root = options.out_dir + "/motion/test";
+  }
+  std::vector<std::string> scenes;
+  for (const auto& entry : fs::directory_iterator(root)) {
+    if (entry.is_directory()) scenes.push_back(entry.path().string());
+  }
+  std::sort(scenes.begin(), scenes.end());
+  return scenes;
+}
+
+TEST(Quality, SharpOracleBeatsBadNerfBeatsNerfOnQuickMotionScenes) {
+  std::vector<std::string> overrides;
+  if (const char* env = std::getenv("WSNERF_QUALITY_SET")) {
+    std::stringstream in(env);
+    std::string item;
+    while (std::getline(in, item, ';')) if (!item.empty()) overrides.push_back(item);
+  }
+  const std::string runs = wsnerf::testing::MakeTempDir("quality_runs");
+  const std::vector<std::string> scenes = QualityScenes();
+  ASSERT_FALSE(scenes.empty());
+  std::printf("| scene | method | PSNR | SSIM | iterations | train s | rays/s |\n");
+  for (const std::string& scene : scenes) {
+    std::map<std::string, double> psnr;
+    for (const char* method : {"nerf", "bad-nerf", "sharp-oracle"}) {
+      RunRequest request;
+      request.method = method;
+      request.scene_dir = scene;
+      request.out_dir = runs + "/" + fs::path(scene).filename().string() + "/" + method;
+      request.preset = "quick";
+      request.overrides = overrides;
+      RunOutcome outcome = RunMethod(request);
+      const Json& r = outcome.results;
+      psnr[method] = r["mean"]["psnr"].get<double>();
+      std::printf("| %s | %s | %.2f | %.4f | %d | %.0f | %.0f |\n",
+                  fs::path(scene).filename().c_str(), method, psnr[method],
+                  r["mean"]["ssim_deblurnerf"].get<double>(), r["training"]["iterations"].get<int>(),
+                  r["timings"]["train_seconds"].get<double>(),
+                  r["timings"]["rays_per_second"].get<double>());
+      std::fflush(stdout);
+    }
+    EXPECT_GT(psnr["sharp-oracle"], psnr["bad-nerf"]) << scene;
+    EXPECT_GT(psnr["bad-nerf"], psnr["nerf"]) << scene;
+    EXPECT_GE(psnr["sharp-oracle"], 22.0) << scene;
+  }
+}
+
+}  // namespace
+}  // namespace wsnerf

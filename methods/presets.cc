@@ -1,0 +1,54 @@
+#include "methods/presets.h"
+
+#include "core/error.h"
+
+namespace wsnerf {
+
+const std::vector<std::string>& TrainPresetNames() {
+  static const std::vector<std::string> kNames = {"tiny", "quick", "paper"};
+  return kNames;
+}
+
+Json TrainPreset(const std::string& name) {
+  if (name == "tiny") {
+    return Json::parse(R"({
+      "iterations": 300,
+      "sampler": {"patch_size": 16, "num_patches": 4},
+      "field": {"encoding": {"num_levels": 8, "log2_table_size": 14, "max_resolution": 512},
+                "density_hidden_width": 32, "color_hidden_width": 32, "color_hidden_layers": 1},
+      "render": {"max_samples_per_ray": 48, "stratified": true},
+      "occupancy": {"resolution": 32, "warmup_steps": 64, "update_every": 8},
+      "trajectory": {"num_virtual_cameras": 5},
+      "lr_mlp_init": 2e-3, "lr_mlp_final": 2e-4,
+      "checkpoint_every": 100, "log_every": 10, "probe_every": 100
+    })");
+  }
+  if (name == "quick") {
+    return Json::parse(R"({
+      "iterations": 2000,
+      "sampler": {"patch_size": 16, "num_patches": 8},
+      "field": {"encoding": {"num_levels": 12, "log2_table_size": 16, "max_resolution": 1024}},
+      "render": {"max_samples_per_ray": 64, "stratified": true},
+      "occupancy": {"resolution": 64, "warmup_steps": 256, "update_every": 16},
+      "trajectory": {"num_virtual_cameras": 7},
+      "lr_mlp_init": 2e-3, "lr_mlp_final": 2e-4,
+      "checkpoint_every": 500, "log_every": 25, "probe_every": 250
+    })");
+  }
+  if (name == "paper") {
+    return Json::parse(R"({
+      "iterations": 200000,
+      "sampler": {"patch_size": 16, "num_patches": 16},
+      "field": {"encoding": {"num_levels": 16, "log2_table_size": 19, "max_resolution": 2048}},
+      "render": {"max_samples_per_ray": 128, "stratified": true},
+      "occupancy": {"resolution": 128, "warmup_steps": 256, "update_every": 16},
+      "trajectory": {"num_virtual_cameras": 7},
+      "checkpoint_every": 5000, "log_every": 100, "probe_every": 5000
+    })");
+  }
+  std::string known;
+  for (const std::string& n : TrainPresetNames()) known += (known.empty() ? "" : ", ") + n;
+  throw UserError("unknown training preset '" + name + "'; known presets: " + known);
+}
+
+}  // namespace wsnerf

@@ -1,0 +1,308 @@
+#include "methods/run_method.h"
+
+#include <sys/resource.h>
+
+#include <chrono>
+#include <filesystem>
+
+#include "core/atomic_file.h"
+#include "core/environment.h"
+#include "core/error.h"
+#include "core/image_io.h"
+#include "core/logging.h"
+#include "core/sha256.h"
+#include "core/weights.h"
+#include "datasets/scene_io.h"
+#include "methods/method_registry.h"
+#include "methods/presets.h"
+#include "metrics/protocol.h"
+#include "ws_nerf/trainer.h"
+
+namespace wsnerf {
+namespace fs = std::filesystem;
+namespace {
+
+// Deep merge of `patch` into `base` (objects recursively, everything else replaced).
+void MergeInto(Json* base, const Json& patch) {
+  for (auto it = patch.begin(); it != patch.end(); ++it) {
+    if (it.value().is_object() && base->contains(it.key()) && (*base)[it.key()].is_object()) {
+      MergeInto(&(*base)[it.key()], it.value());
+    } else {
+      (*base)[it.key()] = it.value();
+    }
+  }
+}
+
+std::string ResultsPath(const std::string& dir) { return (fs::path(dir) / "results.json").string(); }
+std::string ConfigPath(const std::string& dir) { return (fs::path(dir) / "config.json").string(); }
+
+bool AllTestViewsHaveGt(const Scene& scene) {
+  const std::vector<int> test = scene.TestIndices();
+  if (test.empty()) return false;
+  for (int v : test) {
+    if (!fs::exists(scene.ResolvePath(scene.views[v].image_path))) return false;
+  }
+  return true;
+}
+
+TrainerOptions OptionsFromConfig(const Json& config, const std::string& context) {
+  TrainerOptions options;
+  ReadTrainerOptions(config.at("trainer"), context + ": trainer", &options);
+  options.Check();
+  return options;
+}
+
+Image ReadSrgbImage(const std::string& path) { return ToSrgb(ReadImage(path)); }
+
+}  // namespace
+
+void RunRequest::Check() const {
+  WSNERF_USER_CHECK(!method.empty(), "train: --method is required");
+  WSNERF_USER_CHECK(!scene_dir.empty(), "train: --scene is required");
+  WSNERF_USER_CHECK(!out_dir.empty(), "train: --out is required");
+  WSNERF_USER_CHECK(fs::is_directory(scene_dir), scene_dir, ": scene folder not found");
+  FindMethod(method);
+  TrainPreset(preset);
+  WSNERF_USER_CHECK(protocol == "auto" || protocol == "blurrf" || protocol == "nerfbaselines" ||
+                        protocol == "real",
+                    "train: --protocol must be auto, blurrf, nerfbaselines or real");
+}
+
+Json ResolveRunConfig(const RunRequest& request) {
+  request.Check();
+  const MethodInfo& method = FindMethod(request.method);
+  const TrainerOptions defaults;
+  Json trainer = TrainerOptionsToJson(defaults);
+  MergeInto(&trainer, TrainPreset(request.preset));
+  Json method_options = Json::object();
+  method.configure(&trainer, &method_options);
+  const fs::path scene_path = fs::absolute(request.scene_dir).lexically_normal();
+  std::string scene_name = scene_path.filename().string();
+  if (scene_name.empty()) scene_name = scene_path.parent_path().filename().string();
+  std::string dataset = request.dataset;
+  if (dataset.empty()) dataset = scene_path.parent_path().filename().string();
+  Json config = {{"method", request.method},
+                 {"scene_dir", scene_path.string()},
+                 {"scene", scene_name},
+                 {"dataset", dataset},
+                 {"seed", request.seed},
+                 {"preset", request.preset},
+                 {"protocol", request.protocol},
+                 {"trainer", trainer},
+                 {"method_options", method_options}};
+  for (const std::string& assignment : request.overrides) {
+    const std::string key = assignment.substr(0, assignment.find('='));
+    const std::string top = key.substr(0, key.find('.'));
+    WSNERF_USER_CHECK(assignment.find('=') != std::string::npos, "--set '", assignment,
+                      "': expected key=value");
+    WSNERF_USER_CHECK(top != "method" && top != "scene_dir" && top != "seed" && top != "preset",
+                      "--set '", assignment, "': use the --", top == "scene_dir" ? "scene" : top,
+                      " option for that");
+    if (config.contains(top) && top != "scene" && top != "dataset") {
+      ApplyOverride(&config, assignment, /*allow_new=*/top == "method_options");
+    } else {
+      Json trainer_only = config["trainer"];
+      ApplyOverride(&trainer_only, assignment);
+      config["trainer"] = trainer_only;
+    }
+  }
+  OptionsFromConfig(config, "--set");  // validates types, unknown keys and ranges
+  return config;
+}
+
+std::string ConfigHash(const Json& config) {
+  Json c = config;
+  c.erase("config_hash");
+  return Sha256Hex(c.dump());
+}
+
+bool RunIsDone(const std::string& out_dir, const std::string& hash) {
+  const std::string path = ResultsPath(out_dir);
+  if (!fs::exists(path)) return false;
+  try {
+    Json results = ReadJsonFile(path);
+    return results.value("config_hash", std::string()) == hash;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+int64_t PeakMemoryBytes() {
+  struct rusage usage {};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<int64_t>(usage.ru_maxrss) * 1024;
+}
+
+RunOutcome RunMethod(const RunRequest& request) {
+  Json config = ResolveRunConfig(request);
+  const std::string hash = ConfigHash(config);
+  config["config_hash"] = hash;
+  const std::string dir = request.out_dir;
+  RunOutcome outcome;
+  outcome.results_path = ResultsPath(dir);
+  if (RunIsDone(dir, hash)) {
+    outcome.skipped = true;
+    outcome.results = ReadJsonFile(outcome.results_path);
+    return outcome;
+  }
+  // A folder that holds another configuration is never silently mixed with this one.
+  if (fs::exists(ConfigPath(dir))) {
+    std::string existing;
+    try {
+      existing = ReadJsonFile(ConfigPath(dir)).value("config_hash", std::string());
+    } catch (const std::exception&) {
+    }
+    if (existing != hash) {
+      WSNERF_USER_CHECK(request.overwrite, dir, ": holds a run with a different config (hash ",
+                        existing.substr(0, 12), " vs ", hash.substr(0, 12),
+                        "); choose another --out or pass --overwrite to discard it");
+      for (const char* name : {"checkpoints", "renders", "telemetry.jsonl", "results.json",
+                               "log.txt", "config.json"}) {
+        fs::remove_all(fs::path(dir) / name);
+      }
+    }
+  }
+  CreateDirectories(dir);
+  WriteJsonFile(ConfigPath(dir), config);
+  SetLogFile((fs::path(dir) / "log.txt").string());
+  struct LogFileReset {
+    ~LogFileReset() { SetLogFile(""); }
+  } log_reset;
+
+  const MethodInfo& method = FindMethod(request.method);
+  Scene scene = ReadScene(config.at("scene_dir").get<std::string>());
+  method.check_scene(scene);
+  TrainerOptions options = OptionsFromConfig(config, ConfigPath(dir));
+  MethodContext context;
+  context.models_dir = ResolveModelsDir(request.models_dir);
+  context.seed = request.seed;
+  context.method_options = config.at("method_options");
+  std::shared_ptr<TrainerHooks> hooks =
+      method.make_hooks ? method.make_hooks(scene, options, context) : nullptr;
+  LogInfo("train {} on {} ({} training views, {} test views), preset {}, seed {}, config {}",
+          request.method, scene.root, scene.TrainIndices().size(), scene.TestIndices().size(),
+          request.preset, request.seed, hash.substr(0, 12));
+
+  Trainer trainer(scene, options, request.seed, dir, hooks);
+  TrainSummary summary = trainer.Train();
+
+  // Test views: render, save as PNG, evaluate the saved files against the GT files.
+  using Clock = std::chrono::steady_clock;
+  const auto render_start = Clock::now();
+  const fs::path render_dir = fs::path(dir) / "renders" / "test";
+  CreateDirectories(render_dir.string());
+  std::vector<std::pair<std::string, std::string>> pairs;  // (render path, gt path)
+  std::vector<std::string> names;
+  for (int v : scene.TestIndices()) {
+    const View& view = scene.views[v];
+    const std::string out = (render_dir / (view.name + ".png")).string();
+    WriteImage(out, trainer.RenderViewSrgb(v));
+    pairs.emplace_back(out, scene.ResolvePath(view.image_path));
+    names.push_back(view.name);
+  }
+  const double render_seconds = std::chrono::duration<double>(Clock::now() - render_start).count();
+
+  std::string protocol = config.at("protocol").get<std::string>();
+  if (protocol == "auto") protocol = AllTestViewsHaveGt(scene) ? "blurrf" : "real";
+  const auto eval_start = Clock::now();
+  MetricResources resources;
+  resources.models_dir = context.models_dir;
+  MetricEvaluator evaluator(protocol, resources);
+  EvaluationSummary evaluation(evaluator);
+  Json render_sha = Json::object(), gt_sha = Json::object();
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    Image pred = ReadSrgbImage(pairs[i].first);
+    render_sha[names[i]] = Sha256File(pairs[i].first);
+    if (evaluator.protocol().needs_reference) {
+      Image gt = ReadSrgbImage(pairs[i].second);
+      gt_sha[names[i]] = Sha256File(pairs[i].second);
+      evaluation.Add(names[i], evaluator.Evaluate(pred, &gt));
+    } else {
+      evaluation.Add(names[i], evaluator.Evaluate(pred, nullptr));
+    }
+  }
+  const double eval_seconds = std::chrono::duration<double>(Clock::now() - eval_start).count();
+  Json metrics = evaluation.ToJson();
+  Json weights = metrics.value("weights", Json::object());
+  weights["controller"] = "none";
+  MergeInto(&weights, hooks ? hooks->ResultsRecord() : Json::object());
+
+  const TrainerOptions& used = trainer.options();
+  Json environment = EnvironmentJson(used.device);
+  environment["threads"] = request.threads > 0 ? request.threads : NumThreads();
+  Json results = {
+      {"method", request.method},
+      {"dataset", config.at("dataset")},
+      {"scene", config.at("scene")},
+      {"scene_dir", config.at("scene_dir")},
+      {"seed", request.seed},
+      {"preset", request.preset},
+      {"config_hash", hash},
+      {"protocol", protocol},
+      {"metrics", metrics.value("metrics", Json::array())},
+      {"mean", metrics.value("mean", Json::object())},
+      {"per_image", metrics.value("per_image", Json::object())},
+      {"count", names.size()},
+      {"weights", weights},
+      {"training",
+       {{"iterations", summary.steps},
+        {"resumed_from", summary.resumed_from},
+        {"first_loss", summary.first_loss},
+        {"last_loss", summary.last_loss},
+        {"first_probe_psnr", std::isfinite(summary.first_probe_psnr) ? Json(summary.first_probe_psnr) : Json(nullptr)},
+        {"last_probe_psnr", std::isfinite(summary.last_probe_psnr) ? Json(summary.last_probe_psnr) : Json(nullptr)},
+        {"rays_per_iteration", used.sampler.RaysPerBatch() *
+                                   (used.blur_model ? used.trajectory.num_virtual_cameras : 1)},
+        {"virtual_cameras", used.blur_model ? used.trajectory.num_virtual_cameras : 1},
+        {"learning_rates",
+         {{"mlp", {used.lr_mlp_init, used.lr_mlp_final}},
+          {"grid", {used.lr_grid_init, used.lr_grid_final}},
+          {"pose", {used.lr_pose_init, used.lr_pose_final}},
+          {"schedule", "exponential"}}},
+        {"near", used.render.near},
+        {"far", used.render.far},
+        {"contraction", {{"type", used.field.contraction.type},
+                         {"center", used.field.contraction.center},
+                         {"half_extent", used.field.contraction.half_extent}}}}},
+      {"timings",
+       {{"train_seconds", summary.train_seconds},
+        {"rays_per_second", summary.rays_per_second},
+        {"render_seconds", render_seconds},
+        {"eval_seconds", eval_seconds},
+        {"peak_memory_bytes", PeakMemoryBytes()}}},
+      {"environment", environment},
+      {"sha256", {{"renders", render_sha}, {"gt", gt_sha}}},
+      {"renders_dir", "renders/test"}};
+  WriteJsonFile(outcome.results_path, results);  // last, atomically
+  outcome.results = results;
+  return outcome;
+}
+
+std::vector<std::string> RenderRun(const std::string& run_dir, const std::string& split,
+                                   const std::string& out_dir_option) {
+  WSNERF_USER_CHECK(split == "test" || split == "train", "render: --split must be test or train");
+  const std::string config_path = ConfigPath(run_dir);
+  WSNERF_FILE_CHECK(fs::exists(config_path), config_path, "not a run directory (no config.json)");
+  Json config = ReadJsonFile(config_path);
+  WSNERF_FILE_CHECK(config.contains("trainer") && config.contains("scene_dir") &&
+                        config.contains("seed"),
+                    config_path, "lacks trainer/scene_dir/seed");
+  const std::string checkpoint = CheckpointPath(run_dir);
+  WSNERF_FILE_CHECK(fs::exists(checkpoint), checkpoint, "no checkpoint: the run has not trained");
+  TrainerOptions options = OptionsFromConfig(config, config_path);
+  Scene scene = ReadScene(config.at("scene_dir").get<std::string>());
+  Trainer trainer(scene, options, config.at("seed").get<uint64_t>(), "");
+  trainer.Restore(checkpoint);
+  const std::string out_dir =
+      out_dir_option.empty() ? (fs::path(run_dir) / "renders" / split).string() : out_dir_option;
+  CreateDirectories(out_dir);
+  std::vector<std::string> written;
+  for (int v : split == "test" ? scene.TestIndices() : scene.TrainIndices()) {
+    const std::string path = (fs::path(out_dir) / (scene.views[v].name + ".png")).string();
+    WriteImage(path, trainer.RenderViewSrgb(v));
+    written.push_back(path);
+  }
+  return written;
+}
+
+}  // namespace wsnerf

@@ -1,0 +1,174 @@
+#include "methods/run_method.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "core/error.h"
+#include "core/sha256.h"
+#include "core/testing.h"
+#include "datasets/scene_io.h"
+#include "methods/method_registry.h"
+#include "methods/presets.h"
+#include "ws_nerf/trainer.h"
+#include "ws_nerf/trainer_test_scene.h"
+
+namespace wsnerf {
+namespace {
+namespace fs = std::filesystem;
+
+// A readable scene folder (LLFF layout + images_test/) of the analytic plane.
+std::string PlaneSceneDir(const std::string& name, double blur) {
+  const std::string dir = wsnerf::testing::MakeTempDir(name) + "/planes/" + name;
+  testing::PlaneSceneOptions options;
+  options.width = 32;
+  options.height = 24;
+  options.blur_angle = blur;
+  Scene scene = testing::MakePlaneScene(dir, options);
+  WriteScenePoseFiles(dir, scene);
+  return dir;
+}
+
+RunRequest SmallRequest(const std::string& scene, const std::string& out) {
+  RunRequest request;
+  request.method = "nerf";
+  request.scene_dir = scene;
+  request.out_dir = out;
+  request.preset = "tiny";
+  request.overrides = {"iterations=6", "checkpoint_every=3", "probe_every=3",
+                       "sampler.num_patches=2", "field.encoding.log2_table_size=12"};
+  return request;
+}
+
+TEST(MethodRegistry, KnownMethodsAndErrors) {
+  for (const char* name : {"nerf", "bad-nerf", "sharp-oracle"}) EXPECT_EQ(FindMethod(name).name, name);
+  try {
+    FindMethod("ws-nerf-x");
+    FAIL();
+  } catch (const UserError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad-nerf"), std::string::npos);
+  }
+  EXPECT_THROW(TrainPreset("huge"), UserError);
+  for (const std::string& preset : TrainPresetNames()) {
+    TrainerOptions options;
+    ReadTrainerOptions(TrainPreset(preset), preset, &options);  // presets use only known keys
+    EXPECT_NO_THROW(options.Check()) << preset;
+  }
+}
+
+TEST(RunConfig, MethodsPresetsAndOverridesResolve) {
+  const std::string scene = PlaneSceneDir("config_scene", 0.0);
+  RunRequest request = SmallRequest(scene, "/tmp/unused");
+  Json nerf = ResolveRunConfig(request);
+  EXPECT_EQ(nerf["trainer"]["iterations"], 6);
+  EXPECT_EQ(nerf["trainer"]["blur_model"], false);
+  EXPECT_EQ(nerf["scene"], "config_scene");
+  EXPECT_EQ(nerf["dataset"], "planes");
+  request.method = "bad-nerf";
+  Json bad = ResolveRunConfig(request);
+  EXPECT_EQ(bad["trainer"]["blur_model"], true);
+  EXPECT_EQ(bad["trainer"]["trajectory"]["num_virtual_cameras"], 5);  // tiny preset
+  request.overrides.push_back("trainer.trajectory.num_virtual_cameras=3");
+  EXPECT_EQ(ResolveRunConfig(request)["trainer"]["trajectory"]["num_virtual_cameras"], 3);
+  request.method = "sharp-oracle";
+  EXPECT_EQ(ResolveRunConfig(request)["trainer"]["training_images"], "sharp");
+  // Hash: stable, and sensitive to every setting.
+  EXPECT_EQ(ConfigHash(nerf), ConfigHash(ResolveRunConfig(SmallRequest(scene, "/tmp/unused"))));
+  EXPECT_NE(ConfigHash(nerf), ConfigHash(bad));
+  RunRequest seeded = SmallRequest(scene, "/tmp/unused");
+  seeded.seed = 1;
+  EXPECT_NE(ConfigHash(nerf), ConfigHash(ResolveRunConfig(seeded)));
+  // Bad overrides name the key.
+  RunRequest typo = SmallRequest(scene, "/tmp/unused");
+  typo.overrides = {"iteratoins=5"};
+  EXPECT_THROW(ResolveRunConfig(typo), UserError);
+  typo.overrides = {"iterations=-1"};
+  EXPECT_THROW(ResolveRunConfig(typo), UserError);
+  typo.overrides = {"sampler.patch_size=oops"};
+  EXPECT_THROW(ResolveRunConfig(typo), UserError);
+  typo = SmallRequest(scene, "/tmp/unused");
+  typo.method = "no-such-method";
+  EXPECT_THROW(ResolveRunConfig(typo), UserError);
+}
+
+TEST(RunMethod, WritesResultsLastAndSkipsDoneRuns) {
+  const std::string scene = PlaneSceneDir("results_scene", 0.0);
+  const std::string out = wsnerf::testing::MakeTempDir("results_run");
+  RunRequest request = SmallRequest(scene, out);
+  RunOutcome first = RunMethod(request);
+  EXPECT_FALSE(first.skipped);
+  const Json& r = first.results;
+  for (const char* key : {"method", "dataset", "scene", "seed", "config_hash", "protocol", "mean",
+                          "per_image", "weights", "timings", "environment", "sha256", "training"}) {
+    EXPECT_TRUE(r.contains(key)) << key;
+  }
+  EXPECT_EQ(r["method"], "nerf");
+  EXPECT_EQ(r["protocol"], "blurrf");
+  EXPECT_EQ(r["config_hash"], ConfigHash(ResolveRunConfig(request)));
+  // Test views 0, 4, 8 of the 9-view scene.
+  EXPECT_EQ(r["per_image"].size(), 3u);
+  EXPECT_TRUE(r["per_image"].contains("004"));
+  EXPECT_TRUE(r["mean"]["psnr"].is_number());
+  EXPECT_TRUE(r["mean"]["ssim_deblurnerf"].is_number());
+  EXPECT_TRUE(r["mean"].contains("lpips_alex"));
+  EXPECT_GT(r["timings"]["train_seconds"].get<double>(), 0.0);
+  EXPECT_GT(r["timings"]["rays_per_second"].get<double>(), 0.0);
+  EXPECT_GT(r["timings"]["peak_memory_bytes"].get<double>(), 1e6);
+  EXPECT_TRUE(r["environment"].contains("threads"));
+  EXPECT_EQ(r["training"]["iterations"], 6);
+  EXPECT_EQ(r["weights"]["controller"], "none");
+  for (const char* view : {"000", "004", "008"}) {
+    const std::string png = out + "/renders/test/" + std::string(view) + ".png";
+    ASSERT_TRUE(fs::exists(png)) << png;
+    EXPECT_EQ(r["sha256"]["renders"][view], Sha256File(png));
+    EXPECT_EQ(r["sha256"]["gt"][view], Sha256File(scene + "/images/" + std::string(view) + ".png"));
+  }
+  EXPECT_TRUE(fs::exists(out + "/config.json"));
+  EXPECT_TRUE(fs::exists(out + "/telemetry.jsonl"));
+  EXPECT_TRUE(fs::exists(out + "/log.txt"));
+  EXPECT_TRUE(fs::exists(CheckpointPath(out)));
+  EXPECT_TRUE(RunIsDone(out, first.results["config_hash"]));
+
+  // Same config: skipped, nothing rewritten.
+  const auto stamp = fs::last_write_time(out + "/results.json");
+  RunOutcome again = RunMethod(request);
+  EXPECT_TRUE(again.skipped);
+  EXPECT_EQ(fs::last_write_time(out + "/results.json"), stamp);
+  // Another config in the same folder is refused unless --overwrite.
+  RunRequest other = request;
+  other.overrides.push_back("iterations=4");
+  EXPECT_FALSE(RunIsDone(out, ConfigHash(ResolveRunConfig(other))));
+  EXPECT_THROW(RunMethod(other), UserError);
+  other.overwrite = true;
+  RunOutcome redone = RunMethod(other);
+  EXPECT_FALSE(redone.skipped);
+  EXPECT_EQ(redone.results["training"]["iterations"], 4);
+  // A results.json with a wrong hash does not count as done.
+  Json tampered = ReadJsonFile(out + "/results.json");
+  tampered["config_hash"] = "0";
+  WriteJsonFile(out + "/results.json", tampered);
+  EXPECT_FALSE(RunIsDone(out, redone.results["config_hash"]));
+
+  // wsnerf render: the train split renders sharp estimates of the training views.
+  std::vector<std::string> written = RenderRun(out, "train", out + "/train_renders");
+  EXPECT_EQ(written.size(), 6u);
+  for (const std::string& path : written) EXPECT_TRUE(fs::exists(path));
+  EXPECT_THROW(RenderRun(out, "val", ""), UserError);
+  EXPECT_THROW(RenderRun(scene, "test", ""), UserError);  // not a run directory
+}
+
+TEST(RunMethod, SharpOracleRefusesScenesWithoutTrainingGt) {
+  const std::string scene = PlaneSceneDir("nogt_scene", 0.0);
+  fs::remove_all(scene + "/images_test");
+  RunRequest request = SmallRequest(scene, wsnerf::testing::MakeTempDir("nogt_run"));
+  request.method = "sharp-oracle";
+  try {
+    RunMethod(request);
+    FAIL() << "no error";
+  } catch (const UserError& e) {
+    EXPECT_NE(std::string(e.what()).find("images_test"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace wsnerf
