@@ -102,6 +102,7 @@ void BM_LpipsRandomWeights(benchmark::State& state) {
   const Lpips lpips = Lpips::FromTensors(t, net, "random");
   const at::Tensor a = at::rand({256, 256, 3}), b = at::rand({256, 256, 3});
   state.SetLabel(LpipsNetName(net) + " random-init 256x256");
+  benchmark::DoNotOptimize(lpips.Distance(a, b));  // warm-up: oneDNN primitive creation
   for (auto _ : state) benchmark::DoNotOptimize(lpips.Distance(a, b));
   SetPixelRate(state, 256 * 256);
 }
