@@ -1,5 +1,6 @@
 #include "ws_nerf/compositing.h"
 
+#include <ATen/Parallel.h>
 #include <gtest/gtest.h>
 #include <torch/csrc/autograd/autograd.h>
 
@@ -97,6 +98,26 @@ TEST(Compositing, GradcheckDouble) {
       EXPECT_NEAR(grads[k].view(-1)[i].item<double>(), fd, 1e-7) << "input " << k << " i " << i;
     }
   }
+}
+
+TEST(Compositing, ThreadCountsGiveIdenticalResults) {
+  at::manual_seed(20);
+  std::vector<int64_t> counts;
+  for (int r = 0; r < 3000; ++r) counts.push_back(r % 17);
+  Packed p = MakePacked(counts, at::kFloat);
+  const int saved = at::get_num_threads();
+  std::vector<at::Tensor> rgb, gs;
+  for (int threads : {1, 2}) {
+    at::set_num_threads(threads);
+    at::Tensor s = p.sigma.clone().requires_grad_(true);
+    CompositeOutput o = Composite(s, p.rgb, p.t, p.dt, p.ray_offsets);
+    o.rgb.sum().backward();
+    rgb.push_back(o.rgb.detach());
+    gs.push_back(s.grad());
+  }
+  at::set_num_threads(saved);
+  EXPECT_TRUE(at::equal(rgb[0], rgb[1]));
+  EXPECT_TRUE(at::equal(gs[0], gs[1]));
 }
 
 TEST(Compositing, EmptyInput) {

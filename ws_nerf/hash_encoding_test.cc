@@ -6,6 +6,8 @@
 
 #include "core/error.h"
 
+#include <vector>
+
 namespace wsnerf {
 namespace {
 
@@ -138,6 +140,35 @@ TEST(HashEncoding, DeterministicForFixedThreadCount) {
   EXPECT_TRUE(at::equal(results[0], results[2]));
   EXPECT_TRUE(at::equal(results[1], results[3]));
   EXPECT_EQ(at::get_num_threads(), threads);
+}
+
+// The multi-threaded paths (points split for the forward, levels split with per-chunk
+// position-gradient buffers for the backward) agree with the single-threaded result.
+TEST(HashEncoding, ThreadCountsAgree) {
+  at::manual_seed(19);
+  HashEncodingOptions o = TinyOptions();
+  o.num_levels = 5;  // not a multiple of the thread counts below
+  const HashGridLayout layout = MakeHashGridLayout(o);
+  at::Tensor table = at::randn({layout.TotalEntries(), 2});
+  at::Tensor x = at::rand({30000, 3});
+  at::Tensor g = at::randn({30000, 10});
+  const int saved = at::get_num_threads();
+  std::vector<at::Tensor> y, gt, gx;
+  for (int threads : {1, 2, 3}) {
+    at::set_num_threads(threads);
+    at::Tensor t = table.clone().requires_grad_(true), xx = x.clone().requires_grad_(true);
+    at::Tensor out = HashEncode(xx, t, layout);
+    (out * g).sum().backward();
+    y.push_back(out.detach());
+    gt.push_back(t.grad());
+    gx.push_back(xx.grad());
+  }
+  at::set_num_threads(saved);
+  for (int k = 1; k < 3; ++k) {
+    EXPECT_TRUE(at::equal(y[0], y[k]));    // forward: each row written by one thread
+    EXPECT_TRUE(at::equal(gt[0], gt[k]));  // table rows: each level owned by one chunk
+    EXPECT_TRUE(at::allclose(gx[0], gx[k], 1e-5, 1e-5));  // summed in a different grouping
+  }
 }
 
 TEST(HashEncoding, OutsideUnitCubeHasZeroPositionGradient) {

@@ -147,21 +147,23 @@ void BM_RenderFwdBwd(benchmark::State& state) {
       benchmark::Counter(double(n), benchmark::Counter::kIsIterationInvariantRate);
 }
 
-BENCHMARK(BM_HashEncodingFwdBwd<true>)->Name("hash_encoding_fused")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_HashEncodingFwdBwd<false>)->Name("hash_encoding_reference")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_CompositingFwdBwd<true>)->Name("compositing_fused")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_CompositingFwdBwd<false>)->Name("compositing_reference")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_FieldQueryFwdBwd)->Name("field_query")->Arg(kSamples)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_RenderFwdBwd)->Name("render")->Args({4096 * 7, 32})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_HashEncodingFwdBwd<true>)->Name("hash_encoding_fused")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_HashEncodingFwdBwd<false>)->Name("hash_encoding_reference")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_CompositingFwdBwd<true>)->Name("compositing_fused")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_CompositingFwdBwd<false>)->Name("compositing_reference")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_FieldQueryFwdBwd)->Name("field_query")->Arg(kSamples)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_RenderFwdBwd)->Name("render")->Args({4096 * 7, 32})->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 
 // Collects the per-benchmark real time per iteration and prints the JSON lines.
 class JsonReporter : public benchmark::ConsoleReporter {
  public:
+  JsonReporter() : ConsoleReporter(OO_Tabular) {}  // no colour codes around the JSON lines
   void ReportRuns(const std::vector<Run>& runs) override {
     ConsoleReporter::ReportRuns(runs);
     for (const Run& run : runs) {
       const std::string name = run.run_name.function_name;
       const double seconds = run.GetAdjustedRealTime() / benchmark::GetTimeUnitMultiplier(run.time_unit);
+      const double cpu_seconds = run.GetAdjustedCPUTime() / benchmark::GetTimeUnitMultiplier(run.time_unit);
       double samples_per_s = 0;
       auto it = run.counters.find("samples_per_s");
       if (it != run.counters.end()) samples_per_s = it->second.value;
@@ -169,8 +171,17 @@ class JsonReporter : public benchmark::ConsoleReporter {
       std::string extra;
       auto rit = run.counters.find("rays_per_s");
       if (rit != run.counters.end()) extra = ",\"rays_per_s\":" + std::to_string(rit->second.value);
-      std::printf("{\"bench\":\"%s\",\"seconds_per_iter\":%.6f,\"samples_per_s\":%.1f,\"threads\":%d%s}\n",
-                  name.c_str(), seconds, samples_per_s, at::get_num_threads(), extra.c_str());
+      // samples per CPU-second (all threads): robust to other load on the machine.
+      if (cpu_seconds > 0 && seconds > 0) {
+        extra += ",\"samples_per_cpu_s\":" + std::to_string(samples_per_s * seconds / cpu_seconds);
+      }
+      char line[512];
+      std::snprintf(line, sizeof(line),
+                    "{\"bench\":\"%s\",\"seconds_per_iter\":%.6f,\"cpu_seconds_per_iter\":%.6f,"
+                    "\"samples_per_s\":%.1f,\"threads\":%d%s}",
+                    name.c_str(), seconds, cpu_seconds, samples_per_s, at::get_num_threads(),
+                    extra.c_str());
+      GetOutputStream() << line << std::endl;
     }
   }
 };

@@ -1,5 +1,6 @@
 #include "ws_nerf/ray_marching.h"
 
+#include <ATen/Parallel.h>
 #include <gtest/gtest.h>
 
 #include <string>
@@ -71,6 +72,24 @@ TEST(RayMarching, SamplesAreOrderedAndInsideInterval) {
   EXPECT_TRUE((t.slice(1, 1) > t.slice(1, 0, 19)).all().item<bool>());
   EXPECT_NEAR(t[0][0].item<float>(), 0.5 + 0.05, 1e-6);
   EXPECT_NEAR(s.dt[0].item<float>(), 0.1, 1e-6);
+}
+
+TEST(RayMarching, ThreadCountsGiveIdenticalResults) {
+  at::manual_seed(21);
+  RayBatch rays = ForwardRays(2000);
+  MarchOptions mo;
+  mo.far = 3.0;
+  ContractionOptions c;
+  c.type = "aabb";
+  at::Tensor occ = (at::rand({16 * 16 * 16}) > 0.5).to(at::kByte);
+  const int saved = at::get_num_threads();
+  at::Tensor jitter = at::rand({2000});
+  at::set_num_threads(1);
+  PackedSamples a = MarchRays(rays.o, rays.d, mo, c, jitter, occ, 16);
+  at::set_num_threads(2);
+  PackedSamples b = MarchRays(rays.o, rays.d, mo, c, jitter, occ, 16);
+  at::set_num_threads(saved);
+  ExpectSame(a, b);
 }
 
 TEST(RayMarching, EmptyGridSkipsEverything) {

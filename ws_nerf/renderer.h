@@ -50,6 +50,6 @@ RenderOutput Render(RadianceField& field, const Rays& rays, const RenderOptions&
 
 // Same without gradient, in chunks of chunk_rays (whole test images).
 RenderOutput RenderNoGrad(RadianceField& field, const Rays& rays, const RenderOptions& options,
-                          const OccupancyGrid* occupancy = nullptr, int64_t chunk_rays = 32768);
+                          const OccupancyGrid* occupancy = nullptr, int64_t chunk_rays = 8192);
 
 }  // namespace wsnerf
