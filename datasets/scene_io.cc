@@ -531,9 +531,11 @@ SceneFormat DetectSceneFormat(const std::string& dir) {
                        "transforms.json (nerfstudio) or sparse/0 (COLMAP)");
 }
 
-Scene ReadScene(const std::string& dir, const SceneReadOptions& options) {
+Scene ReadScene(const std::string& dir_in, const SceneReadOptions& options) {
   options.Check();
-  WSNERF_FILE_CHECK(IsDir(dir), dir, "scene folder does not exist");
+  WSNERF_FILE_CHECK(IsDir(dir_in), dir_in, "scene folder does not exist");
+  // Absolute paths throughout, so that image paths resolve from any working directory.
+  const std::string dir = fs::absolute(dir_in).lexically_normal().string();
   SceneFormat format = options.format == SceneFormat::kAuto ? DetectSceneFormat(dir) : options.format;
   Scene scene;
   switch (format) {

@@ -295,5 +295,22 @@ TEST(SceneIo, TransformsJsonPerFrameIntrinsicsAndBlenderFov) {
   EXPECT_EQ(r.views[1].camera.Rotation().col(1), Eigen::Vector3d(0, -1, 0));
 }
 
+TEST(SceneIo, RelativeFolderGivesPathsThatResolveAnywhere) {
+  const std::string dir = testing::MakeTempDir("relative");
+  Scene s = MakeBlurRfScene(dir);
+  WriteScenePoseFiles(dir, s);
+  const fs::path cwd = fs::current_path();
+  fs::current_path(fs::path(dir).parent_path());
+  Scene r = ReadScene(fs::path(dir).filename().string());
+  fs::current_path("/");
+  for (const View& v : r.views) {
+    EXPECT_TRUE(fs::exists(r.ResolvePath(v.image_path))) << v.image_path;
+    if (v.role == ViewRole::kTrain) {
+      EXPECT_TRUE(fs::exists(r.ResolvePath(v.sharp_path))) << v.sharp_path;
+    }
+  }
+  fs::current_path(cwd);
+}
+
 }  // namespace
 }  // namespace wsnerf
