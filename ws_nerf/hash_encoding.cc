@@ -100,7 +100,13 @@ struct Corners {
   int64_t row[8];
   scalar_t weight[8];
   scalar_t w[3];
+  bool inside[3];
 };
+
+// Hashed levels are processed in groups of kAhead points: the corners of the whole group are
+// computed and their rows prefetched before any is read, so that the cache misses of the fine
+// levels overlap (measured on 2^17 tables: forward ~1.6x, backward ~1.8x faster).
+constexpr int64_t kAhead = 8;
 
 // tcnn grid_index for the 8 corners g + bits(c): dense c0 + c1 res + c2 res^2, or the coherent
 // prime hash (uint32 wrap-around); then % T_l. Hashed levels have T_l = 2^k (a mask); dense
@@ -161,16 +167,12 @@ void ForwardKernel(const at::Tensor& positions, const at::Tensor& table,
   scalar_t* out = output.data_ptr<scalar_t>();
   constexpr int64_t kBlock = 16384;
   at::parallel_for(0, n, 2048, [&](int64_t begin, int64_t end) {
-    Corners<scalar_t> cs;
     for (int64_t b0 = begin; b0 < end; b0 += kBlock) {
       const int64_t b1 = std::min(end, b0 + kBlock);
       for (int l = 0; l < num_levels; ++l) {
         const LevelInfo& lv = levels[l];
-        for (int64_t i = b0; i < b1; ++i) {
-          scalar_t x[3];
-          bool inside[3];
-          LoadClamped(pos + 3 * i, x, inside);
-          ComputeCorners(lv, x, cs);
+        // One point: trilinear interpolation of the 8 corner rows.
+        auto interpolate = [&](int64_t i, const Corners<scalar_t>& cs) {
           scalar_t acc[F] = {};
           for (int c = 0; c < 8; ++c) {
             const scalar_t* t = tab + cs.row[c] * F;
@@ -178,6 +180,30 @@ void ForwardKernel(const at::Tensor& positions, const at::Tensor& table,
           }
           scalar_t* o = out + i * num_levels * F + l * F;
           for (int f = 0; f < F; ++f) o[f] = acc[f];
+        };
+        if (!lv.hashed) {
+          // Dense levels are small and cache resident: the plain loop is fastest.
+          Corners<scalar_t> cs;
+          for (int64_t i = b0; i < b1; ++i) {
+            scalar_t x[3];
+            LoadClamped(pos + 3 * i, x, cs.inside);
+            ComputeCorners(lv, x, cs);
+            interpolate(i, cs);
+          }
+          continue;
+        }
+        // Hashed levels: groups of kAhead points; all corners of a group are computed and
+        // prefetched before any is read, overlapping the cache misses.
+        Corners<scalar_t> group[kAhead];
+        for (int64_t g0 = b0; g0 < b1; g0 += kAhead) {
+          const int64_t count = std::min(kAhead, b1 - g0);
+          for (int64_t k = 0; k < count; ++k) {
+            scalar_t x[3];
+            LoadClamped(pos + 3 * (g0 + k), x, group[k].inside);
+            ComputeCorners(lv, x, group[k]);
+            for (int c = 0; c < 8; ++c) __builtin_prefetch(tab + group[k].row[c] * F, 0, 1);
+          }
+          for (int64_t k = 0; k < count; ++k) interpolate(g0 + k, group[k]);
         }
       }
     }
@@ -208,22 +234,18 @@ void BackwardKernel(const at::Tensor& positions, const at::Tensor& table,
       const int l0 = int(k * num_levels / num_chunks);
       const int l1 = int((k + 1) * num_levels / num_chunks);
       scalar_t* dp = grad_positions ? dpos_buffers[k].data_ptr<scalar_t>() : nullptr;
-      Corners<scalar_t> cs;
       for (int l = l0; l < l1; ++l) {
         const LevelInfo& lv = levels[l];
         const scalar_t s = scalar_t(lv.scale);
-        for (int64_t i = 0; i < n; ++i) {
-          scalar_t x[3];
-          bool inside[3];
-          LoadClamped(pos + 3 * i, x, inside);
+        // One point: scatter into this level's gradient rows (owned by this chunk) and
+        // accumulate d out / d w_d = sum_c (sign_d(c) prod_{e != d} factor_e(c)) <table_c, g>.
+        auto accumulate = [&](int64_t i, const Corners<scalar_t>& cs) {
           const scalar_t* gl = go + i * num_levels * F + l * F;
-          ComputeCorners(lv, x, cs);
           for (int c = 0; c < 8; ++c) {
             scalar_t* t = gt + cs.row[c] * F;
             for (int f = 0; f < F; ++f) t[f] += cs.weight[c] * gl[f];
           }
           if (dp) {
-            // d out / d w_d = sum_c (sign_d(c) * prod_{e != d} factor_e(c)) * <table_c, g>.
             const scalar_t a[2][3] = {
                 {scalar_t(1) - cs.w[0], scalar_t(1) - cs.w[1], scalar_t(1) - cs.w[2]},
                 {cs.w[0], cs.w[1], cs.w[2]}};
@@ -237,8 +259,33 @@ void BackwardKernel(const at::Tensor& positions, const at::Tensor& table,
               dw[1] += (b1 ? dot : -dot) * a[b0][0] * a[b2][2];
               dw[2] += (b2 ? dot : -dot) * a[b0][0] * a[b1][1];
             }
-            for (int d = 0; d < 3; ++d) dp[3 * i + d] += inside[d] ? dw[d] * s : scalar_t(0);
+            for (int d = 0; d < 3; ++d) dp[3 * i + d] += cs.inside[d] ? dw[d] * s : scalar_t(0);
           }
+        };
+        if (!lv.hashed) {
+          Corners<scalar_t> cs;
+          for (int64_t i = 0; i < n; ++i) {
+            scalar_t x[3];
+            LoadClamped(pos + 3 * i, x, cs.inside);
+            ComputeCorners(lv, x, cs);
+            accumulate(i, cs);
+          }
+          continue;
+        }
+        // Hashed levels: groups of kAhead points, corners computed and prefetched first.
+        Corners<scalar_t> group[kAhead];
+        for (int64_t g0 = 0; g0 < n; g0 += kAhead) {
+          const int64_t count = std::min(kAhead, n - g0);
+          for (int64_t k = 0; k < count; ++k) {
+            scalar_t x[3];
+            LoadClamped(pos + 3 * (g0 + k), x, group[k].inside);
+            ComputeCorners(lv, x, group[k]);
+            for (int c = 0; c < 8; ++c) {
+              __builtin_prefetch(gt + group[k].row[c] * F, 1, 1);
+              if (dp) __builtin_prefetch(tab + group[k].row[c] * F, 0, 1);
+            }
+          }
+          for (int64_t k = 0; k < count; ++k) accumulate(g0 + k, group[k]);
         }
       }
     }
