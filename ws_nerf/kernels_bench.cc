@@ -147,10 +147,14 @@ void BM_RenderFwdBwd(benchmark::State& state) {
       benchmark::Counter(double(n), benchmark::Counter::kIsIterationInvariantRate);
 }
 
-BENCHMARK(BM_HashEncodingFwdBwd<true>)->Name("hash_encoding_fused")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
-BENCHMARK(BM_HashEncodingFwdBwd<false>)->Name("hash_encoding_reference")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
-BENCHMARK(BM_CompositingFwdBwd<true>)->Name("compositing_fused")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
-BENCHMARK(BM_CompositingFwdBwd<false>)->Name("compositing_reference")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_HashEncodingFwdBwd<true>)->Name("hash_encoding_fused")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()
+    ->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_HashEncodingFwdBwd<false>)->Name("hash_encoding_reference")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()
+    ->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_CompositingFwdBwd<true>)->Name("compositing_fused")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()
+    ->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_CompositingFwdBwd<false>)->Name("compositing_reference")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()
+    ->Repetitions(3)->ReportAggregatesOnly(true);
 BENCHMARK(BM_FieldQueryFwdBwd)->Name("field_query")->Arg(kSamples)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 BENCHMARK(BM_RenderFwdBwd)->Name("render")->Args({4096 * 7, 32})->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
 
@@ -161,6 +165,9 @@ class JsonReporter : public benchmark::ConsoleReporter {
   void ReportRuns(const std::vector<Run>& runs) override {
     ConsoleReporter::ReportRuns(runs);
     for (const Run& run : runs) {
+      // Repeated benchmarks (the fused/reference pairs) report the median of 3 repetitions:
+      // other load on the machine makes single runs noisy.
+      if (run.run_type == Run::RT_Aggregate && run.aggregate_name != "median") continue;
       const std::string name = run.run_name.function_name;
       const double seconds = run.GetAdjustedRealTime() / benchmark::GetTimeUnitMultiplier(run.time_unit);
       const double cpu_seconds = run.GetAdjustedCPUTime() / benchmark::GetTimeUnitMultiplier(run.time_unit);
@@ -168,7 +175,7 @@ class JsonReporter : public benchmark::ConsoleReporter {
       auto it = run.counters.find("samples_per_s");
       if (it != run.counters.end()) samples_per_s = it->second.value;
       Rates()[name] = samples_per_s;
-      std::string extra;
+      std::string extra = run.run_type == Run::RT_Aggregate ? ",\"statistic\":\"median of 3\"" : "";
       auto rit = run.counters.find("rays_per_s");
       if (rit != run.counters.end()) extra = ",\"rays_per_s\":" + std::to_string(rit->second.value);
       // samples per CPU-second (all threads): robust to other load on the machine.
