@@ -162,6 +162,14 @@ class CompositeFunction : public torch::autograd::Function<CompositeFunction> {
 CompositeOutput Composite(const at::Tensor& sigma, const at::Tensor& rgb, const at::Tensor& t,
                           const at::Tensor& dt, const at::Tensor& ray_offsets) {
   CheckInputs(sigma, rgb, t, dt, ray_offsets);
+  if (!sigma.device().is_cpu()) {
+    // Non-CPU devices: the generic-ATen reference (same values and gradients).
+    const int64_t num_rays = ray_offsets.size(0) - 1;
+    at::Tensor counts = ray_offsets.slice(0, 1) - ray_offsets.slice(0, 0, num_rays);
+    at::Tensor ray_indices = at::repeat_interleave(
+        at::arange(num_rays, ray_offsets.options()), counts);
+    return CompositeReference(sigma, rgb, t, dt, ray_indices, ray_offsets);
+  }
   auto outs = CompositeFunction::apply(sigma, rgb, t, dt, ray_offsets);
   return {outs[0], outs[1], outs[2], outs[3]};
 }

@@ -20,11 +20,11 @@ ContractionType ContractionOptions::Type() const {
 
 at::Tensor Contract(const at::Tensor& positions, const ContractionOptions& options) {
   WSNERF_CHECK(positions.dim() == 2 && positions.size(1) == 3, "positions must be [N,3]");
-  const auto opts = positions.options().requires_grad(false);
   at::Tensor center = at::tensor({options.center[0], options.center[1], options.center[2]},
-                                 at::kDouble).to(opts.dtype());
+                                 at::kDouble).to(positions.device(), positions.scalar_type());
   at::Tensor half = at::tensor({options.half_extent[0], options.half_extent[1],
-                                options.half_extent[2]}, at::kDouble).to(opts.dtype());
+                                options.half_extent[2]}, at::kDouble)
+                        .to(positions.device(), positions.scalar_type());
   at::Tensor p = (positions - center) / half;
   if (options.Type() == ContractionType::kMipNerf360) {
     // n <= 1: scale exactly 1 (clamp keeps 1/n finite and its gradient zero there).

@@ -393,6 +393,11 @@ class HashEncodeFunction : public torch::autograd::Function<HashEncodeFunction> 
 at::Tensor HashEncode(const at::Tensor& positions, const at::Tensor& table,
                       const HashGridLayout& layout) {
   CheckInputs(positions, table, layout);
+  // The fused kernel is CPU-only; other devices (a CUDA libtorch) run the generic-ATen
+  // reference composition, which gives the same values and gradients.
+  if (!positions.device().is_cpu() || !table.device().is_cpu()) {
+    return HashEncodeReference(positions, table, layout);
+  }
   return HashEncodeFunction::apply(positions, table, &layout);
 }
 
@@ -406,7 +411,8 @@ at::Tensor HashEncodeReference(const at::Tensor& positions, const at::Tensor& ta
   at::Tensor offsets = at::tensor({0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0, 0, 0, 1, 1, 0, 1, 0, 1, 1,
                                    1, 1, 1},
                                   at::kLong)
-                           .view({8, 3});
+                           .view({8, 3})
+                           .to(positions.device());
   at::Tensor bits = offsets.to(positions.scalar_type());
   std::vector<at::Tensor> outs;
   for (int l = 0; l < layout.num_levels; ++l) {

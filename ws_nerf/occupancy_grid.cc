@@ -61,13 +61,14 @@ void OccupancyGrid::Update(RadianceField& field, int64_t step, double step_size)
   at::Tensor iy = at::div(indices, res, "floor").remainder(res);
   at::Tensor iz = indices.remainder(res);
   at::Tensor cell = at::stack({ix, iy, iz}, 1).to(at::kFloat);
-  at::Tensor unit = (cell + at::rand({indices.size(0), 3}, at::kFloat)) / float(res);
+  at::Tensor unit = ((cell + at::rand({indices.size(0), 3}, at::kFloat)) / float(res))
+                        .to(field.GridParameters()[0].device());
   const int64_t chunk = 1 << 16;
   std::vector<at::Tensor> sigmas;
   for (int64_t b = 0; b < unit.size(0); b += chunk) {
     sigmas.push_back(field.QueryDensityUnit(unit.slice(0, b, std::min(b + chunk, unit.size(0)))));
   }
-  at::Tensor opacity = at::cat(sigmas) * step_size;
+  at::Tensor opacity = at::cat(sigmas).to(at::kCPU) * step_size;
   at::Tensor old = values_.index_select(0, indices);
   values_.index_copy_(0, indices, at::maximum(old * float(options_.ema_decay), opacity));
   RefreshBinary();

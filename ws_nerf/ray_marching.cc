@@ -73,6 +73,11 @@ PackedSamples MarchRays(const at::Tensor& origins_in, const at::Tensor& directio
                         const at::Tensor& jitter_in, const at::Tensor& occupancy_in,
                         int occupancy_resolution) {
   CheckInputs(origins_in, directions_in, options, jitter_in, occupancy_in, occupancy_resolution);
+  if (!origins_in.device().is_cpu()) {
+    // Non-CPU devices: the generic-ATen reference (identical samples).
+    return MarchRaysReference(origins_in, directions_in, options, contraction, jitter_in,
+                              occupancy_in, occupancy_resolution);
+  }
   const at::Tensor origins = origins_in.detach().contiguous();
   const at::Tensor directions = directions_in.detach().contiguous();
   const at::Tensor jitter = jitter_in.defined() ? jitter_in.detach().contiguous() : jitter_in;
@@ -137,8 +142,9 @@ PackedSamples MarchRaysReference(const at::Tensor& origins, const at::Tensor& di
   const int64_t num_rays = origins.size(0);
   const int64_t s = options.max_samples;
   const float step = float((options.far - options.near) / options.max_samples);
-  at::Tensor j = jitter.defined() ? jitter.detach() : at::full({num_rays}, 0.5f, at::kFloat);
-  at::Tensor t = (at::arange(s, at::kFloat).unsqueeze(0) + j.unsqueeze(1)) * step +
+  const auto fopts = origins.options().dtype(at::kFloat).requires_grad(false);
+  at::Tensor j = jitter.defined() ? jitter.detach() : at::full({num_rays}, 0.5f, fopts);
+  at::Tensor t = (at::arange(s, fopts).unsqueeze(0) + j.unsqueeze(1)) * step +
                  float(options.near);  // [R,S]
   at::Tensor x = origins.detach().unsqueeze(1) + t.unsqueeze(2) * directions.detach().unsqueeze(1);
   at::Tensor u = Contract(x.reshape({-1, 3}), contraction);  // [R*S,3]
@@ -153,9 +159,9 @@ PackedSamples MarchRaysReference(const at::Tensor& origins, const at::Tensor& di
   PackedSamples out;
   out.ray_indices = at::div(flat_keep, s, "floor");
   out.t = t.reshape({-1}).index_select(0, flat_keep);
-  out.dt = at::full({flat_keep.size(0)}, step, at::kFloat);
+  out.dt = at::full({flat_keep.size(0)}, step, fopts);
   at::Tensor counts = at::bincount(out.ray_indices, {}, num_rays);
-  out.ray_offsets = at::cat({at::zeros({1}, at::kLong), at::cumsum(counts, 0)});
+  out.ray_offsets = at::cat({at::zeros({1}, counts.options()), at::cumsum(counts, 0)});
   return out;
 }
 

@@ -38,11 +38,11 @@ RenderOutput Render(RadianceField& field, const Rays& rays, const RenderOptions&
   march.far = options.far;
   march.max_samples = options.max_samples_per_ray;
   at::Tensor jitter;
-  if (options.stratified) jitter = at::rand({num_rays}, at::kFloat);
+  if (options.stratified) jitter = at::rand({num_rays}, at::kFloat).to(origins.device());
   at::Tensor occ;
   int res = 1;
   if (occupancy != nullptr && options.use_occupancy) {
-    occ = occupancy->binary();
+    occ = occupancy->binary().to(origins.device());
     res = occupancy->resolution();
   }
   const PackedSamples samples = MarchRays(origins.detach(), directions.detach(), march,
@@ -58,7 +58,8 @@ RenderOutput Render(RadianceField& field, const Rays& rays, const RenderOptions&
       Composite(field_out.sigma, field_out.rgb, samples.t, dt, samples.ray_offsets);
   RenderOutput out;
   at::Tensor background = at::tensor({options.background[0], options.background[1],
-                                      options.background[2]}, at::kDouble).to(at::kFloat);
+                                      options.background[2]}, at::kDouble)
+                              .to(origins.device(), at::kFloat);
   out.rgb = comp.rgb + (1 - comp.accumulation).unsqueeze(1) * background;
   out.depth = comp.depth;
   out.accumulation = comp.accumulation;
