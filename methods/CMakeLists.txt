@@ -1,7 +1,16 @@
 # methods: the method registry (named configurations of the ws_nerf engine), training presets
 # and the run orchestration of `wsnerf train` / `wsnerf render` (run directory, results.json).
-if(NOT TARGET wsnerf_ws_nerf OR NOT TARGET wsnerf_datasets OR NOT TARGET wsnerf_metrics)
-  message(STATUS "methods: skipped until ws_nerf, datasets and metrics are built")
+if(NOT TARGET wsnerf_ws_nerf_testing OR NOT TARGET wsnerf_datasets OR NOT TARGET wsnerf_metrics)
+  message(STATUS "methods: skipped until the ws_nerf trainer, datasets and metrics are built")
+  return()
+endif()
+# datasets/ray_tracer.h and ws_nerf/renderer.h must not both define wsnerf::RenderOptions: a
+# program linking both libraries (wsnerf train) would hit a duplicate RenderOptions::Check().
+file(STRINGS ${CMAKE_SOURCE_DIR}/datasets/ray_tracer.h _wsnerf_render_options_clash
+     REGEX "^struct RenderOptions")
+if(_wsnerf_render_options_clash)
+  message(WARNING "methods: skipped: datasets/ray_tracer.h and ws_nerf/renderer.h both define "
+                  "wsnerf::RenderOptions (duplicate symbols when linked together); rename one")
   return()
 endif()
 

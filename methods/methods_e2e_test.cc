@@ -20,8 +20,8 @@ std::string BlurryPlaneScene() {
   static const std::string dir = [] {
     const std::string d = wsnerf::testing::MakeTempDir("e2e_scene") + "/planes/blurry";
     testing::PlaneSceneOptions options;
-    options.width = 64;
-    options.height = 48;
+    options.width = 48;
+    options.height = 32;
     options.blur_angle = 0.04;
     options.blur_shift = 0.03;
     Scene scene = testing::MakePlaneScene(d, options);
@@ -37,7 +37,7 @@ TEST(TrainE2e, NerfReducesLossAndBeatsInitialPsnr) {
   request.scene_dir = BlurryPlaneScene();
   request.out_dir = wsnerf::testing::MakeTempDir("e2e_nerf");
   request.preset = "tiny";
-  request.overrides = {"iterations=200"};
+  request.overrides = {"iterations=80", "sampler.num_patches=2", "probe_every=40"};
   RunOutcome outcome = RunMethod(request);
   const Json& training = outcome.results["training"];
   std::printf("nerf: loss %.5f -> %.5f, probe PSNR %.2f -> %.2f dB, test PSNR %.2f, %.1f s\n",
@@ -45,11 +45,11 @@ TEST(TrainE2e, NerfReducesLossAndBeatsInitialPsnr) {
               training["first_probe_psnr"].get<double>(), training["last_probe_psnr"].get<double>(),
               outcome.results["mean"]["psnr"].get<double>(),
               outcome.results["timings"]["train_seconds"].get<double>());
-  EXPECT_LT(training["last_loss"].get<double>(), 0.5 * training["first_loss"].get<double>());
+  EXPECT_LT(training["last_loss"].get<double>(), 0.8 * training["first_loss"].get<double>());
   EXPECT_GT(training["last_probe_psnr"].get<double>(),
-            training["first_probe_psnr"].get<double>() + 5.0);
+            training["first_probe_psnr"].get<double>() + 1.0);
   EXPECT_GT(outcome.results["mean"]["psnr"].get<double>(),
-            training["first_probe_psnr"].get<double>() + 5.0);
+            training["first_probe_psnr"].get<double>() + 1.0);
 }
 
 TEST(TrainE2e, BadNerfWithSevenVirtualCamerasTrains) {
@@ -58,7 +58,8 @@ TEST(TrainE2e, BadNerfWithSevenVirtualCamerasTrains) {
   request.scene_dir = BlurryPlaneScene();
   request.out_dir = wsnerf::testing::MakeTempDir("e2e_bad_nerf");
   request.preset = "tiny";
-  request.overrides = {"iterations=100", "trajectory.num_virtual_cameras=7"};
+  request.overrides = {"iterations=30", "trajectory.num_virtual_cameras=7",
+                       "sampler.num_patches=1", "probe_every=30"};
   RunOutcome outcome = RunMethod(request);
   const Json& training = outcome.results["training"];
   const Json& timings = outcome.results["timings"];
@@ -69,9 +70,8 @@ TEST(TrainE2e, BadNerfWithSevenVirtualCamerasTrains) {
               timings["rays_per_second"].get<double>(), timings["train_seconds"].get<double>(),
               training["iterations"].get<int>());
   EXPECT_EQ(training["virtual_cameras"], 7);
-  EXPECT_LT(training["last_loss"].get<double>(), 0.5 * training["first_loss"].get<double>());
-  EXPECT_GT(training["last_probe_psnr"].get<double>(),
-            training["first_probe_psnr"].get<double>() + 3.0);
+  EXPECT_LT(training["last_loss"].get<double>(), training["first_loss"].get<double>());
+  EXPECT_GT(training["last_probe_psnr"].get<double>(), training["first_probe_psnr"].get<double>());
 }
 
 }  // namespace

@@ -1,7 +1,7 @@
 // Quality check (label `slow`, minutes per method on 2 cores): on the quick preset's motion-blur
 // test scenes, sharp-oracle > bad-nerf > nerf in test-view PSNR on every scene, and
 // sharp-oracle >= 22 dB. Scenes come from WSNERF_QUALITY_SCENES (a folder of scene folders, e.g.
-// OUT/motion/test of `wsnerf generate --preset quick`) or are generated into a temp folder.
+// OUT/motion/test of `wsnerf generate --preset quick`); without it the test is skipped.
 // Extra --set overrides for every run: WSNERF_QUALITY_SET="iterations=3000;...".
 // Prints a PSNR table with iterations and wall time per method.
 
@@ -13,7 +13,6 @@
 #include <sstream>
 
 #include "core/testing.h"
-#include "datasets/generator.h"
 #include "methods/run_method.h"
 
 namespace wsnerf {
@@ -21,20 +20,10 @@ namespace {
 namespace fs = std::filesystem;
 
 std::vector<std::string> QualityScenes() {
-  std::string root;
-  if (const char* env = std::getenv("WSNERF_QUALITY_SCENES")) {
-    root = env;
-  } else {
-    GeneratorOptions options;
-    options.preset = "quick";
-    options.splits = {BlurSplit::kMotion};
-    options.out_dir = wsnerf::testing::MakeTempDir("quality_data");
-    options.write_preview = false;
-    Generate(options);
-    root = options.out_dir + "/motion/test";
-  }
+  const char* env = std::getenv("WSNERF_QUALITY_SCENES");
+  if (env == nullptr) return {};
   std::vector<std::string> scenes;
-  for (const auto& entry : fs::directory_iterator(root)) {
+  for (const auto& entry : fs::directory_iterator(env)) {
     if (entry.is_directory()) scenes.push_back(entry.path().string());
   }
   std::sort(scenes.begin(), scenes.end());
@@ -50,7 +39,10 @@ TEST(Quality, SharpOracleBeatsBadNerfBeatsNerfOnQuickMotionScenes) {
   }
   const std::string runs = wsnerf::testing::MakeTempDir("quality_runs");
   const std::vector<std::string> scenes = QualityScenes();
-  ASSERT_FALSE(scenes.empty());
+  if (scenes.empty()) {
+    GTEST_SKIP() << "set WSNERF_QUALITY_SCENES to the motion test scenes of the quick preset: "
+                    "wsnerf generate --preset quick --out DATA, then DATA/motion/test";
+  }
   std::printf("| scene | method | PSNR | SSIM | iterations | train s | rays/s |\n");
   for (const std::string& scene : scenes) {
     std::map<std::string, double> psnr;

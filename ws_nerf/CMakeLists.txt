@@ -10,7 +10,17 @@ set(WSNERF_WS_NERF_TRAINER_TESTS)
 set(WSNERF_WS_NERF_TRAINER_DEPS)
 
 # --- trainer sources ---
-# list(APPEND WSNERF_WS_NERF_TRAINER_SOURCES patch_sampler.cc ...)
+list(APPEND WSNERF_WS_NERF_TRAINER_SOURCES
+  patch_sampler.cc camera_trajectory.cc blur_formation.cc train_options.cc checkpoint.cc
+  telemetry.cc trainer.cc)
+wsnerf_library(wsnerf_ws_nerf_testing SOURCES trainer_test_scene.cc DEPS wsnerf_ws_nerf)
+wsnerf_test(wsnerf_trainer_test
+  SOURCES patch_sampler_test.cc camera_trajectory_test.cc blur_formation_test.cc
+          trainer_test.cc
+  DEPS wsnerf_ws_nerf wsnerf_ws_nerf_testing
+  LABELS unit)
+wsnerf_benchmark(wsnerf_trainer_bench SOURCES trainer_bench.cc
+  DEPS wsnerf_ws_nerf wsnerf_ws_nerf_testing)
 # --- end trainer sources ---
 
 # The kernels/field part is its own library so that its tests build independently of the
