@@ -105,8 +105,9 @@ struct Corners {
 
 // Hashed levels are processed in groups of kAhead points: the corners of the whole group are
 // computed and their rows prefetched before any is read, so that the cache misses of the fine
-// levels overlap (measured on 2^17 tables: forward ~1.6x, backward ~1.8x faster).
-constexpr int64_t kAhead = 8;
+// levels overlap (measured on 2^17 tables, groups of 32 vs none: forward ~2.5x, backward
+// ~2.5x faster).
+constexpr int64_t kAhead = 32;
 
 // tcnn grid_index for the 8 corners g + bits(c): dense c0 + c1 res + c2 res^2, or the coherent
 // prime hash (uint32 wrap-around); then % T_l. Hashed levels have T_l = 2^k (a mask); dense
