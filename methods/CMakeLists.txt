@@ -8,7 +8,9 @@ endif()
 # program linking both libraries (wsnerf train) would hit a duplicate RenderOptions::Check().
 file(STRINGS ${CMAKE_SOURCE_DIR}/datasets/ray_tracer.h _wsnerf_render_options_clash
      REGEX "^struct RenderOptions")
-if(_wsnerf_render_options_clash)
+# WSNERF_METHODS_DESPITE_CLASH=ON builds the library and its tests anyway (not the executable).
+option(WSNERF_METHODS_DESPITE_CLASH "Build methods/ despite the RenderOptions clash" OFF)
+if(_wsnerf_render_options_clash AND NOT WSNERF_METHODS_DESPITE_CLASH)
   message(WARNING "methods: skipped: datasets/ray_tracer.h and ws_nerf/renderer.h both define "
                   "wsnerf::RenderOptions (duplicate symbols when linked together); rename one")
   return()
