@@ -106,24 +106,24 @@ std::vector<Eigen::Vector2d> ApertureSamples(int count, double radius) {
   return points;
 }
 
-std::vector<RenderSample> MotionSamples(const Eigen::Matrix4d& world_from_camera,
+std::vector<ExposureSample> MotionSamples(const Eigen::Matrix4d& world_from_camera,
                                         const MotionTrajectory& trajectory, int count) {
-  std::vector<RenderSample> samples;
+  std::vector<ExposureSample> samples;
   for (const Eigen::Matrix4d& pose : MotionSubframePoses(world_from_camera, trajectory, count)) {
-    RenderSample s;
+    ExposureSample s;
     s.world_from_camera = pose;
     samples.push_back(s);
   }
   return samples;
 }
 
-std::vector<RenderSample> DefocusSamples(const Eigen::Matrix4d& world_from_camera,
+std::vector<ExposureSample> DefocusSamples(const Eigen::Matrix4d& world_from_camera,
                                          const DefocusParams& defocus, int count) {
   WSNERF_USER_CHECK(defocus.focus_distance > 0 && defocus.aperture_radius >= 0,
                     "defocus: focus distance must be > 0 and aperture radius >= 0");
-  std::vector<RenderSample> samples;
+  std::vector<ExposureSample> samples;
   for (const Eigen::Vector2d& p : ApertureSamples(count, defocus.aperture_radius)) {
-    RenderSample s;
+    ExposureSample s;
     s.world_from_camera = world_from_camera;
     s.lens = p;
     s.focus_distance = defocus.focus_distance;
@@ -132,10 +132,10 @@ std::vector<RenderSample> DefocusSamples(const Eigen::Matrix4d& world_from_camer
   return samples;
 }
 
-std::vector<RenderSample> MotionDefocusSamples(const Eigen::Matrix4d& world_from_camera,
+std::vector<ExposureSample> MotionDefocusSamples(const Eigen::Matrix4d& world_from_camera,
                                                const MotionTrajectory& trajectory,
                                                const DefocusParams& defocus, int count) {
-  std::vector<RenderSample> samples = MotionSamples(world_from_camera, trajectory, count);
+  std::vector<ExposureSample> samples = MotionSamples(world_from_camera, trajectory, count);
   std::vector<Eigen::Vector2d> lens = ApertureSamples(count, defocus.aperture_radius);
   // Stride permutation: the smallest stride > count/3 coprime with count.
   int stride = std::max(1, count / 3 + 1);

@@ -54,13 +54,13 @@ struct DefocusParams {
 std::vector<Eigen::Vector2d> ApertureSamples(int count, double radius);
 
 // Sub-sample sets for RenderAverage.
-std::vector<RenderSample> MotionSamples(const Eigen::Matrix4d& world_from_camera,
+std::vector<ExposureSample> MotionSamples(const Eigen::Matrix4d& world_from_camera,
                                         const MotionTrajectory& trajectory, int count);
-std::vector<RenderSample> DefocusSamples(const Eigen::Matrix4d& world_from_camera,
+std::vector<ExposureSample> DefocusSamples(const Eigen::Matrix4d& world_from_camera,
                                          const DefocusParams& defocus, int count);
 // Motion and defocus together: sample k has time k/(count-1) - 1/2 and aperture point
 // perm(k) (a stride permutation decorrelating time and lens position).
-std::vector<RenderSample> MotionDefocusSamples(const Eigen::Matrix4d& world_from_camera,
+std::vector<ExposureSample> MotionDefocusSamples(const Eigen::Matrix4d& world_from_camera,
                                                const MotionTrajectory& trajectory,
                                                const DefocusParams& defocus, int count);
 

@@ -77,7 +77,7 @@ TEST(Defocus, CombinedSamplesPairTimesWithDistinctLensPoints) {
   DefocusParams df;
   df.focus_distance = 2;
   df.aperture_radius = 0.02;
-  std::vector<RenderSample> s = MotionDefocusSamples(Eigen::Matrix4d::Identity(), tr, df, 9);
+  std::vector<ExposureSample> s = MotionDefocusSamples(Eigen::Matrix4d::Identity(), tr, df, 9);
   ASSERT_EQ(s.size(), 9u);
   for (size_t i = 0; i < s.size(); ++i) {
     for (size_t j = i + 1; j < s.size(); ++j) EXPECT_NE(s[i].lens, s[j].lens);

@@ -220,10 +220,10 @@ Json GenerateOneScene(const std::string& dir, BlurSplit split, bool is_test_scen
   Camera small = probe.Scaled(probe_scale);
   small.width = std::max(8, static_cast<int>(std::lround(w * probe_scale)));
   small.height = std::max(8, static_cast<int>(std::lround(h * probe_scale)));
-  RenderOptions probe_options;
+  RayTracerOptions probe_options;
   probe_options.threads = threads;
   probe_options.seed = HashCombine(scene_seed, 4);
-  RenderOutput probe_render = RenderPinhole(scene, small, probe_options);
+  RayTracerOutput probe_render = RenderPinhole(scene, small, probe_options);
   double mean = 0;
   for (float v : probe_render.radiance) mean += v;
   mean /= std::max<size_t>(1, probe_render.radiance.size());
@@ -257,7 +257,7 @@ Json GenerateOneScene(const std::string& dir, BlurSplit split, bool is_test_scen
     std::mt19937_64 view_rng(view_seed);
     Json record{{"index", i}, {"name", stem}, {"role", test_view ? "test" : "train"}};
 
-    RenderOptions sharp_options;
+    RayTracerOptions sharp_options;
     sharp_options.pixel_samples = preset.sharp_pixel_samples;
     sharp_options.shadow_samples = preset.shadow_samples;
     sharp_options.threads = threads;
@@ -269,19 +269,19 @@ Json GenerateOneScene(const std::string& dir, BlurSplit split, bool is_test_scen
     std::vector<float> depth;
     if (test_view) {
       if (!real_test) {
-        RenderOutput sharp = RenderPinhole(scene, cam, sharp_options);
+        RayTracerOutput sharp = RenderPinhole(scene, cam, sharp_options);
         WritePng(dir + "/nv/" + stem + ".png", Gamma(sharp.radiance), w, h);
         if (write_linear_exr) WriteExr(dir + "/linear/sharp_" + stem + ".exr", sharp.radiance, w, h, 3);
         depth = sharp.depth;
         view.image_path = "nv/" + stem + ".png";
       } else {
-        RenderOptions d = sharp_options;
+        RayTracerOptions d = sharp_options;
         d.pixel_samples = 1;
         ProceduralScene dark = scene;
         depth = RenderPinhole(dark, cam, d).depth;  // only for the bounds
       }
     } else {
-      std::vector<RenderSample> samples;
+      std::vector<ExposureSample> samples;
       int central = 0;
       const int m = preset.motion_subframes;
       if (split == BlurSplit::kMotion || split == BlurSplit::kReal) {
@@ -307,10 +307,10 @@ Json GenerateOneScene(const std::string& dir, BlurSplit split, bool is_test_scen
         record["defocus"] = df.ToJson();
         record["subframes"] = n;
       }
-      RenderOptions blur_options = sharp_options;
+      RayTracerOptions blur_options = sharp_options;
       blur_options.pixel_samples = preset.pixel_samples;
       blur_options.depth_sample = central;
-      RenderOutput blur = RenderAverage(scene, cam, samples, blur_options);
+      RayTracerOutput blur = RenderAverage(scene, cam, samples, blur_options);
       if (low_light != 1.0) {
         for (float& v : blur.radiance) v = static_cast<float>(v * low_light);
       }
@@ -328,7 +328,7 @@ Json GenerateOneScene(const std::string& dir, BlurSplit split, bool is_test_scen
       }
       if (!real_test) {
         // GT = the central sub-frame (motion) / pinhole render (defocus): the view pose itself.
-        RenderOutput sharp = RenderPinhole(scene, cam, sharp_options);
+        RayTracerOutput sharp = RenderPinhole(scene, cam, sharp_options);
         std::vector<float> gt = sharp.radiance;
         if (low_light != 1.0) {
           for (float& v : gt) v = static_cast<float>(v * low_light);

@@ -282,7 +282,7 @@ Eigen::Vector3d Shade(const ProceduralScene& scene, const Eigen::Vector3d& o,
 
 }  // namespace
 
-void RenderOptions::Check() const {
+void RayTracerOptions::Check() const {
   WSNERF_USER_CHECK(pixel_samples >= 1 && pixel_samples <= 1024, "render: pixel_samples ",
                     pixel_samples, " must be in [1, 1024]");
   WSNERF_USER_CHECK(shadow_samples >= 1 && shadow_samples <= 256, "render: shadow_samples ",
@@ -325,13 +325,13 @@ bool TraceDistance(const ProceduralScene& scene, const Eigen::Vector3d& origin,
   return any;
 }
 
-RenderOutput RenderAverage(const ProceduralScene& scene, const Camera& camera,
-                           const std::vector<RenderSample>& samples, const RenderOptions& options) {
+RayTracerOutput RenderAverage(const ProceduralScene& scene, const Camera& camera,
+                           const std::vector<ExposureSample>& samples, const RayTracerOptions& options) {
   options.Check();
   WSNERF_USER_CHECK(!samples.empty(), "render: no sub-samples");
   WSNERF_USER_CHECK(camera.width > 0 && camera.height > 0, "render: empty image size");
   const int w = camera.width, h = camera.height;
-  RenderOutput out;
+  RayTracerOutput out;
   out.width = w;
   out.height = h;
   out.radiance.assign(static_cast<size_t>(w) * h * 3, 0.0f);
@@ -354,7 +354,7 @@ RenderOutput RenderAverage(const ProceduralScene& scene, const Camera& camera,
       const double ca = std::cos(lens_angle), sa = std::sin(lens_angle);
       Eigen::Vector3d sum = Eigen::Vector3d::Zero();
       for (size_t k = 0; k < samples.size(); ++k) {
-        const RenderSample& s = samples[k];
+        const ExposureSample& s = samples[k];
         internal::PixelRng rng(pixel_seed);  // same stream for every sub-sample (see header)
         const Eigen::Matrix3d rot = s.world_from_camera.block<3, 3>(0, 0);
         const Eigen::Vector3d center = s.world_from_camera.block<3, 1>(0, 3);
@@ -391,9 +391,9 @@ RenderOutput RenderAverage(const ProceduralScene& scene, const Camera& camera,
   return out;
 }
 
-RenderOutput RenderPinhole(const ProceduralScene& scene, const Camera& camera,
-                           const RenderOptions& options) {
-  RenderSample s;
+RayTracerOutput RenderPinhole(const ProceduralScene& scene, const Camera& camera,
+                           const RayTracerOptions& options) {
+  ExposureSample s;
   s.world_from_camera = camera.world_from_camera;
   return RenderAverage(scene, camera, {s}, options);
 }

@@ -21,13 +21,13 @@
 namespace wsnerf {
 
 // One sub-sample of an exposure: a pose (motion blur) and a thin-lens offset (defocus).
-struct RenderSample {
+struct ExposureSample {
   Eigen::Matrix4d world_from_camera = Eigen::Matrix4d::Identity();
   Eigen::Vector2d lens = Eigen::Vector2d::Zero();  // point on the aperture, camera x/y, world units
   double focus_distance = 1.0;                     // z-distance of the plane in focus
 };
 
-struct RenderOptions {
+struct RayTracerOptions {
   int pixel_samples = 1;   // stratified primary samples per pixel and sub-sample (1 = centre)
   int shadow_samples = 2;  // shadow rays per light per shading point
   int threads = 0;         // 0 = std::thread::hardware_concurrency()
@@ -39,19 +39,19 @@ struct RenderOptions {
   void Check() const;
 };
 
-struct RenderOutput {
+struct RayTracerOutput {
   int width = 0, height = 0;
   std::vector<float> radiance;  // H*W*3 row-major linear RGB (mean over sub-samples)
   std::vector<float> depth;     // H*W camera z-depth, empty when depth_sample < 0
 };
 
 // Renders the mean over `samples` with the intrinsics of `camera` (its pose is not used).
-RenderOutput RenderAverage(const ProceduralScene& scene, const Camera& camera,
-                           const std::vector<RenderSample>& samples, const RenderOptions& options);
+RayTracerOutput RenderAverage(const ProceduralScene& scene, const Camera& camera,
+                           const std::vector<ExposureSample>& samples, const RayTracerOptions& options);
 
 // Convenience: one pinhole sample at the camera's pose.
-RenderOutput RenderPinhole(const ProceduralScene& scene, const Camera& camera,
-                           const RenderOptions& options);
+RayTracerOutput RenderPinhole(const ProceduralScene& scene, const Camera& camera,
+                           const RayTracerOptions& options);
 
 // First hit distance along a world ray (internal, exposed for tests); returns false on a miss.
 bool TraceDistance(const ProceduralScene& scene, const Eigen::Vector3d& origin,

@@ -13,7 +13,7 @@ namespace {
 struct Fixture {
   ProceduralScene scene = MakeProceduralScene(7);
   Camera camera = MakeForwardFacingRig(scene, 7, 40, 30, 9)[3];
-  RenderOptions options;
+  RayTracerOptions options;
   Fixture() {
     options.threads = 2;
     options.seed = 11;
@@ -21,7 +21,7 @@ struct Fixture {
   }
 };
 
-double GradientEnergy(const RenderOutput& r) {
+double GradientEnergy(const RayTracerOutput& r) {
   double e = 0;
   for (int y = 0; y + 1 < r.height; ++y) {
     for (int x = 0; x + 1 < r.width; ++x) {
@@ -45,7 +45,7 @@ double MaxAbsDiff(const std::vector<float>& a, const std::vector<float>& b) {
 
 TEST(RayTracer, RendersFiniteRadianceAndPositiveDepth) {
   Fixture f;
-  RenderOutput r = RenderPinhole(f.scene, f.camera, f.options);
+  RayTracerOutput r = RenderPinhole(f.scene, f.camera, f.options);
   ASSERT_EQ(r.radiance.size(), 40u * 30u * 3u);
   ASSERT_EQ(r.depth.size(), 40u * 30u);
   double sum = 0;
@@ -65,8 +65,8 @@ TEST(RayTracer, RendersFiniteRadianceAndPositiveDepth) {
 TEST(RayTracer, ZeroMotionGivesTheSharpImage) {
   Fixture f;
   MotionTrajectory none;
-  RenderOutput blur = RenderAverage(f.scene, f.camera, MotionSamples(f.camera.world_from_camera, none, 7), f.options);
-  RenderOutput sharp = RenderPinhole(f.scene, f.camera, f.options);
+  RayTracerOutput blur = RenderAverage(f.scene, f.camera, MotionSamples(f.camera.world_from_camera, none, 7), f.options);
+  RayTracerOutput sharp = RenderPinhole(f.scene, f.camera, f.options);
   EXPECT_LE(MaxAbsDiff(blur.radiance, sharp.radiance), 1e-6);
   EXPECT_LE(MaxAbsDiff(blur.depth, sharp.depth), 1e-6);
 }
@@ -76,23 +76,23 @@ TEST(RayTracer, ZeroApertureGivesThePinholeImage) {
   DefocusParams df;
   df.focus_distance = 3.0;
   df.aperture_radius = 0.0;
-  RenderOutput blur = RenderAverage(f.scene, f.camera, DefocusSamples(f.camera.world_from_camera, df, 9), f.options);
-  RenderOutput sharp = RenderPinhole(f.scene, f.camera, f.options);
+  RayTracerOutput blur = RenderAverage(f.scene, f.camera, DefocusSamples(f.camera.world_from_camera, df, 9), f.options);
+  RayTracerOutput sharp = RenderPinhole(f.scene, f.camera, f.options);
   EXPECT_LE(MaxAbsDiff(blur.radiance, sharp.radiance), 1e-6);
 }
 
 TEST(RayTracer, MotionBlurAndDefocusLowerGradientEnergy) {
   Fixture f;
-  RenderOutput sharp = RenderPinhole(f.scene, f.camera, f.options);
+  RayTracerOutput sharp = RenderPinhole(f.scene, f.camera, f.options);
   std::mt19937_64 rng(3);
   MotionSamplerOptions mo;
   mo.min_blur_fraction = mo.max_blur_fraction = 0.06;
   MotionTrajectory tr = SampleMotionTrajectory(rng, f.camera, 3.5, -1, mo);
-  RenderOutput motion = RenderAverage(f.scene, f.camera, MotionSamples(f.camera.world_from_camera, tr, 9), f.options);
+  RayTracerOutput motion = RenderAverage(f.scene, f.camera, MotionSamples(f.camera.world_from_camera, tr, 9), f.options);
   DefocusParams df;
   df.focus_distance = 1.0;  // near focus: the room far behind is out of focus
   df.aperture_radius = 0.05;
-  RenderOutput defocus = RenderAverage(f.scene, f.camera, DefocusSamples(f.camera.world_from_camera, df, 12), f.options);
+  RayTracerOutput defocus = RenderAverage(f.scene, f.camera, DefocusSamples(f.camera.world_from_camera, df, 12), f.options);
   const double e_sharp = GradientEnergy(sharp);
   EXPECT_LT(GradientEnergy(motion), 0.9 * e_sharp);
   EXPECT_LT(GradientEnergy(defocus), 0.9 * e_sharp);
@@ -102,11 +102,11 @@ TEST(RayTracer, OutputDoesNotDependOnThreadCount) {
   Fixture f;
   std::mt19937_64 rng(5);
   MotionTrajectory tr = SampleMotionTrajectory(rng, f.camera, 3.5, -1, {});
-  std::vector<RenderSample> samples = MotionSamples(f.camera.world_from_camera, tr, 5);
+  std::vector<ExposureSample> samples = MotionSamples(f.camera.world_from_camera, tr, 5);
   f.options.threads = 1;
-  RenderOutput a = RenderAverage(f.scene, f.camera, samples, f.options);
+  RayTracerOutput a = RenderAverage(f.scene, f.camera, samples, f.options);
   f.options.threads = 3;
-  RenderOutput b = RenderAverage(f.scene, f.camera, samples, f.options);
+  RayTracerOutput b = RenderAverage(f.scene, f.camera, samples, f.options);
   EXPECT_EQ(a.radiance, b.radiance);
   EXPECT_EQ(a.depth, b.depth);
 }
