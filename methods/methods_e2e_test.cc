@@ -37,7 +37,7 @@ TEST(TrainE2e, NerfReducesLossAndBeatsInitialPsnr) {
   request.scene_dir = BlurryPlaneScene();
   request.out_dir = wsnerf::testing::MakeTempDir("e2e_nerf");
   request.preset = "tiny";
-  request.overrides = {"iterations=80", "sampler.num_patches=2", "probe_every=40"};
+  request.overrides = {"iterations=250", "sampler.num_patches=2", "probe_every=125"};
   RunOutcome outcome = RunMethod(request);
   const Json& training = outcome.results["training"];
   std::printf("nerf: loss %.5f -> %.5f, probe PSNR %.2f -> %.2f dB, test PSNR %.2f, %.1f s\n",
@@ -47,9 +47,9 @@ TEST(TrainE2e, NerfReducesLossAndBeatsInitialPsnr) {
               outcome.results["timings"]["train_seconds"].get<double>());
   EXPECT_LT(training["last_loss"].get<double>(), 0.8 * training["first_loss"].get<double>());
   EXPECT_GT(training["last_probe_psnr"].get<double>(),
-            training["first_probe_psnr"].get<double>() + 1.0);
+            training["first_probe_psnr"].get<double>() + 1.5);
   EXPECT_GT(outcome.results["mean"]["psnr"].get<double>(),
-            training["first_probe_psnr"].get<double>() + 1.0);
+            training["first_probe_psnr"].get<double>() + 1.5);
 }
 
 TEST(TrainE2e, BadNerfWithSevenVirtualCamerasTrains) {
