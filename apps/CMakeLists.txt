@@ -4,7 +4,7 @@ file(GLOB WSNERF_COMMAND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*
 # WSNERF_FOLDERS) is left out of the executable and of its table.
 set(WSNERF_COMMAND_LIBRARIES
     eval:wsnerf_metrics niqe_fit:wsnerf_metrics generate:wsnerf_datasets colmap:wsnerf_datasets
-    train:wsnerf_methods render:wsnerf_methods)
+    train:wsnerf_methods render:wsnerf_methods bench:wsnerf_reports tables:wsnerf_reports)
 foreach(entry ${WSNERF_COMMAND_LIBRARIES})
   string(REPLACE ":" ";" pair ${entry})
   list(GET pair 0 command)
@@ -25,6 +25,13 @@ foreach(folder metrics datasets ws_nerf methods baselines_adapters reports)
 endforeach()
 wsnerf_target_options(wsnerf)
 set_target_properties(wsnerf PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+# `tables` shows the paper's numbers from configs/ of the source tree by default.
+target_compile_definitions(wsnerf PRIVATE WSNERF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+if(TARGET wsnerf_apps_test)
+  # The CLI test checks the subcommands the executable was built with.
+  get_target_property(_wsnerf_defs wsnerf COMPILE_DEFINITIONS)
+  target_compile_definitions(wsnerf_apps_test PRIVATE ${_wsnerf_defs})
+endif()
 
 wsnerf_test(wsnerf_apps_test SOURCES apps_test.cc DEPS wsnerf_core LABELS e2e)
 if(TARGET wsnerf_apps_test)

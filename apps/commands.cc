@@ -30,6 +30,11 @@ const std::vector<Command>& Commands() {
       {"eval", "Evaluate renders vs ground truth under a metric protocol (blurrf, real, ...)",
        RunEvalCommand},
 #endif
+#ifdef WSNERF_HAVE_REPORTS
+      {"bench", "Run a matrix of jobs (skips done ones; --jobs N locally, --slurm for clusters)",
+       RunBenchCommand},
+      {"tables", "Render Table I/II (md, tex, csv) from run directories", RunTablesCommand},
+#endif
       {"models", "List the weight files found in --models DIR (or $WSNERF_MODELS) with sha256",
        RunModelsCommand},
       {"quick", "The main job: run every available stage of the quick preset", RunQuickCommand},

@@ -25,6 +25,8 @@ int RunNiqeFitCommand(int argc, char** argv);
 int RunTrainCommand(int argc, char** argv);
 int RunRenderCommand(int argc, char** argv);
 int RunEvalCommand(int argc, char** argv);
+int RunBenchCommand(int argc, char** argv);
+int RunTablesCommand(int argc, char** argv);
 int RunModelsCommand(int argc, char** argv);
 int RunQuickCommand(int argc, char** argv);
 

@@ -1,50 +1,135 @@
-// `wsnerf quick`: the README's main job. Runs every stage of the quick preset whose subcommand
-// is built, and says plainly which stages are not available yet.
+// `wsnerf quick`: the README's main job. Generates the quick preset's data, runs the embedded
+// quick matrix and renders the tables; a stage whose library is not built is named, not faked.
+// Everything is resumable: data whose generator.json matches is kept, done jobs are skipped.
 
 #include <cstdio>
+#include <filesystem>
 #include <string>
-#include <vector>
 
 #include "apps/cli.h"
 #include "apps/commands.h"
+#include "core/error.h"
+#include "core/json_config.h"
+#include "core/progress.h"
+
+#ifdef WSNERF_HAVE_DATASETS
+#include "datasets/generator.h"
+#endif
+#ifdef WSNERF_HAVE_REPORTS
+#include "reports/runner.h"
+#include "reports/tables.h"
+#endif
 
 namespace wsnerf {
+namespace fs = std::filesystem;
 namespace {
 
-struct Stage {
-  const char* command;      // subcommand that implements the stage
-  const char* description;
-};
+// The embedded default matrix of the main job: every native method that exists on each split
+// of the generated data. sharp-oracle needs sharp GT, which the real-like split does not have.
+constexpr const char* kQuickMatrix = R"({
+  "name": "quick",
+  "preset": "quick",
+  "datasets": [
+    {"name": "motion",  "root": "data/motion/test"},
+    {"name": "defocus", "root": "data/defocus/test"},
+    {"name": "sb",      "root": "data/sb/test"},
+    {"name": "real",    "root": "data/real/test", "methods": ["nerf", "bad-nerf"]}
+  ],
+  "methods": ["nerf", "bad-nerf", "sharp-oracle"],
+  "seeds": [0]
+})";
 
-const std::vector<Stage>& QuickStages() {
-  static const std::vector<Stage> kStages = {
-      {"generate", "make the quick preset's BlurRF-like scenes"},
-      {"train-deblur", "train the 2D executors (NAFNet N0 and Ng)"},
-      {"bench", "run the quick matrix (methods x scenes x seeds)"},
-      {"tables", "render Table I and Table II"},
-  };
-  return kStages;
-}
+void Stage(const char* name, const char* what) { std::printf("\n== %s: %s\n", name, what); }
 
 }  // namespace
 
 int RunQuickCommand(int argc, char** argv) {
-  CLI::App app("The main job: generate the quick preset, train, evaluate and render the tables",
+  CLI::App app("The main job: generate the quick preset, train every native method on it, "
+               "evaluate, and render Table I/II",
                argv[0]);
   std::string out = "runs/quick";
-  app.add_option("--out", out, "Output folder")->capture_default_str();
-  return ParseAndRun(app, argc, argv, [&] {
-    int available = 0;
-    for (const Stage& stage : QuickStages()) {
-      const bool built = FindCommand(stage.command) != nullptr;
-      available += built;
-      std::printf("stage %-13s %-45s %s\n", stage.command, stage.description,
-                  built ? "available" : "NOT AVAILABLE YET");
+  std::string matrix_path, models;
+  std::string preset = "quick";
+  uint64_t seed = 0;
+  int jobs = 1;
+  app.add_option("--preset", preset, "Data and training preset: quick (default) or tiny (CI)")
+      ->check(CLI::IsMember({"tiny", "quick"}))->capture_default_str();
+  app.add_option("--out", out, "Output folder (data/, runs/, tables/)")->capture_default_str();
+  app.add_option("--matrix", matrix_path,
+                 "Matrix JSON to run instead of the embedded default (roots relative to --out)");
+  app.add_option("--seed", seed, "Seed of the generated data")->capture_default_str();
+  app.add_option("--jobs", jobs, "Training jobs at once")->capture_default_str();
+  app.add_option("--models", models, "Folder with weight files (LPIPS, ARNIQA, ...)");
+  return ParseAndRun(app, argc, argv, [&]() -> int {
+    Progress timer("quick", 0);
+    const fs::path root = fs::absolute(out);
+    std::printf("wsnerf quick: output in %s\n", root.c_str());
+
+    Stage("generate", "BlurRF-like scenes of the quick preset (motion, defocus, sb, real)");
+#ifdef WSNERF_HAVE_DATASETS
+    const fs::path data = root / "data";
+    const fs::path stamp = data / "generator.json";
+    bool have_data = false;
+    if (fs::exists(stamp)) {
+      const Json j = ReadJsonFile(stamp.string());
+      have_data = j.value("seed", uint64_t{0}) == seed && j.contains("preset") &&
+                  j["preset"].value("name", "") == preset;
     }
-    if (available == 0) {
-      std::printf("\nNo stage of the quick job is built yet: nothing was run and no table was "
-                  "produced.\nSee the status table in README.md.\n");
+    if (have_data) {
+      std::printf("data already generated (%s matches preset %s, seed %llu): kept\n",
+                  stamp.c_str(), preset.c_str(), static_cast<unsigned long long>(seed));
+    } else {
+      GeneratorOptions options;
+      options.preset = preset;
+      options.seed = seed;
+      options.out_dir = data.string();
+      const GeneratorResult result = Generate(options);
+      std::printf("generated %zu scenes in %s; preview: %s\n", result.scenes.size(),
+                  FormatDuration(result.seconds).c_str(), result.preview_path.c_str());
     }
+#else
+    std::printf("NOT AVAILABLE: the datasets library is not built; nothing else can run.\n");
+    return kExitOk;
+#endif
+
+    Stage("train-deblur", "2D executors (NAFNet N0 and Ng)");
+    std::printf("NOT AVAILABLE YET: methods that need them (deepdeblurrf, ws-nerf and its "
+                "ablations) are not in the matrix.\n");
+
+    Stage("bench", "the quick matrix (methods x scenes x seeds)");
+#ifdef WSNERF_HAVE_REPORTS
+    Json embedded = Json::parse(kQuickMatrix);
+    embedded["name"] = preset;
+    embedded["preset"] = preset;
+    const MatrixSpec spec = matrix_path.empty()
+                                ? ParseMatrix(embedded, "embedded quick matrix", root.string())
+                                : ReadMatrixFile(matrix_path, root.string());
+    RunnerOptions runner;
+    runner.runs_root = (root / "runs").string();
+    runner.jobs = jobs;
+    runner.models_dir = models;
+    const std::vector<JobStatus> statuses = RunMatrix(spec, runner);
+    int failed = 0;
+    for (const JobStatus& s : statuses) failed += s.state == "failed";
+
+    Stage("tables", "Table I and Table II");
+    const std::string runs_dir = (root / "runs" / spec.name).string();
+    std::string paper;
+#ifdef WSNERF_SOURCE_DIR
+    paper = std::string(WSNERF_SOURCE_DIR) + "/configs/paper_tables.json";
+#endif
+    const std::string md = WriteTables(CollectResults(runs_dir), (root / "tables").string(),
+                                       ReadPaperTables(paper));
+    std::printf("%s\ntables written to %s/ (md, tex, csv, per_scene.md)\n", md.c_str(),
+                (root / "tables").c_str());
+    std::printf("quick finished in %s\n", FormatDuration(timer.ElapsedSeconds()).c_str());
+    if (failed > 0) {
+      std::fprintf(stderr, "%d job(s) failed; their logs are named above\n", failed);
+      return kExitInternalError;
+    }
+#else
+    std::printf("NOT AVAILABLE: the reports library is not built.\n");
+#endif
     return kExitOk;
   });
 }

@@ -14,6 +14,8 @@ namespace wsnerf {
 // Prints one JSON line per benchmark in addition to the console table.
 class JsonLineReporter : public benchmark::ConsoleReporter {
  public:
+  // No colour codes, so that the JSON lines start at the beginning of a line.
+  JsonLineReporter() : benchmark::ConsoleReporter(OO_Tabular) {}
   void ReportRuns(const std::vector<Run>& runs) override {
     ConsoleReporter::ReportRuns(runs);
     for (const Run& run : runs) {

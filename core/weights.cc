@@ -11,7 +11,8 @@ const std::vector<KnownWeight>& KnownWeights() {
   static const std::vector<KnownWeight> kKnown = {
       {"lpips_alex.safetensors", "LPIPS v0.1 (alex): trunk + lin layers"},
       {"lpips_vgg.safetensors", "LPIPS v0.1 (vgg): trunk + lin layers"},
-      {"arniqa_koniq.onnx", "ARNIQA encoder (ResNet-50) + KonIQ regressor"},
+      {"arniqa_koniq.onnx", "ARNIQA encoder (ResNet-50 without fc, ONNX)"},
+      {"arniqa_koniq.regressor.json", "ARNIQA KonIQ linear regressor and score range"},
       {"niqe_modelparameters.mat", "NIQE pristine model (official release)"},
       {"dinov2_vits14.safetensors", "DINOv2 ViT-S/14 (world-state observer)"},
       {"nafnet_single.safetensors", "NAFNet single-image deblurring executor N0"},

@@ -4,18 +4,6 @@ if(NOT TARGET wsnerf_ws_nerf_testing OR NOT TARGET wsnerf_datasets OR NOT TARGET
   message(STATUS "methods: skipped until the ws_nerf trainer, datasets and metrics are built")
   return()
 endif()
-# datasets/ray_tracer.h and ws_nerf/renderer.h must not both define wsnerf::RenderOptions: a
-# program linking both libraries (wsnerf train) would hit a duplicate RenderOptions::Check().
-file(STRINGS ${CMAKE_SOURCE_DIR}/datasets/ray_tracer.h _wsnerf_render_options_clash
-     REGEX "^struct RenderOptions")
-# WSNERF_METHODS_DESPITE_CLASH=ON builds the library and its tests anyway (not the executable).
-option(WSNERF_METHODS_DESPITE_CLASH "Build methods/ despite the RenderOptions clash" OFF)
-if(_wsnerf_render_options_clash AND NOT WSNERF_METHODS_DESPITE_CLASH)
-  message(WARNING "methods: skipped: datasets/ray_tracer.h and ws_nerf/renderer.h both define "
-                  "wsnerf::RenderOptions (duplicate symbols when linked together); rename one")
-  return()
-endif()
-
 wsnerf_library(wsnerf_methods
   SOURCES method_registry.cc presets.cc run_method.cc
   DEPS wsnerf_ws_nerf wsnerf_datasets wsnerf_metrics wsnerf_core)

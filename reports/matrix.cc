@@ -1,0 +1,124 @@
+#include "reports/matrix.h"
+
+#include <algorithm>
+#include <filesystem>
+
+#include "methods/method_registry.h"
+#include "methods/presets.h"
+
+namespace wsnerf {
+namespace fs = std::filesystem;
+
+void MatrixSpec::Check() const {
+  WSNERF_USER_CHECK(!name.empty() && name.find('/') == std::string::npos,
+                    "matrix: name must be a non-empty folder name");
+  WSNERF_USER_CHECK(!datasets.empty(), "matrix '", name, "': no datasets");
+  WSNERF_USER_CHECK(!methods.empty(), "matrix '", name, "': no methods");
+  WSNERF_USER_CHECK(!seeds.empty(), "matrix '", name, "': no seeds");
+  TrainPreset(preset);  // throws for an unknown preset
+  for (const std::string& method : methods) FindMethod(method);
+  for (const auto& [method, list] : method_overrides) {
+    (void)list;
+    WSNERF_USER_CHECK(std::find(methods.begin(), methods.end(), method) != methods.end(),
+                      "matrix '", name, "': method_overrides names '", method,
+                      "', which is not in methods");
+  }
+}
+
+MatrixSpec ParseMatrix(const Json& json, const std::string& source, const std::string& base_dir) {
+  MatrixSpec spec;
+  JsonObjectReader reader(json, source);
+  reader.Read("name", &spec.name);
+  reader.Read("preset", &spec.preset);
+  reader.Read("methods", &spec.methods);
+  reader.Read("overrides", &spec.overrides);
+  reader.Read("protocol", &spec.protocol);
+  if (reader.Has("seeds")) {
+    std::vector<int> seeds;
+    reader.Read("seeds", &seeds);
+    spec.seeds.clear();
+    for (int s : seeds) {
+      WSNERF_USER_CHECK(s >= 0, source, ".seeds: seeds must be >= 0");
+      spec.seeds.push_back(static_cast<uint64_t>(s));
+    }
+  }
+  WSNERF_USER_CHECK(json.contains("datasets") && json["datasets"].is_array(), source,
+                    ".datasets: expected an array of {name, root, scenes}");
+  reader.Skip("datasets");
+  for (size_t i = 0; i < json["datasets"].size(); ++i) {
+    JsonObjectReader d(json["datasets"][i], source + ".datasets[" + std::to_string(i) + "]");
+    MatrixDataset dataset;
+    d.Require("name", &dataset.name);
+    d.Require("root", &dataset.root);
+    d.Read("scenes", &dataset.scenes);
+    d.Read("methods", &dataset.methods);
+    d.Finish();
+    for (const std::string& method : dataset.methods) FindMethod(method);
+    if (!fs::path(dataset.root).is_absolute() && !base_dir.empty())
+      dataset.root = (fs::path(base_dir) / dataset.root).lexically_normal().string();
+    spec.datasets.push_back(dataset);
+  }
+  if (json.contains("method_overrides")) {
+    reader.Skip("method_overrides");
+    JsonObjectReader m(json["method_overrides"], source + ".method_overrides");
+    for (auto it = json["method_overrides"].begin(); it != json["method_overrides"].end(); ++it) {
+      std::vector<std::string> list;
+      m.Read(it.key(), &list);
+      spec.method_overrides[it.key()] = list;
+    }
+  }
+  reader.Finish();
+  spec.Check();
+  return spec;
+}
+
+MatrixSpec ReadMatrixFile(const std::string& path, const std::string& data_root) {
+  return ParseMatrix(ReadJsonFile(path), path,
+                     data_root.empty() ? fs::path(path).parent_path().string() : data_root);
+}
+
+std::vector<Job> ResolveJobs(const MatrixSpec& spec, const std::string& runs_root) {
+  spec.Check();
+  std::vector<Job> jobs;
+  for (const MatrixDataset& dataset : spec.datasets) {
+    std::error_code ec;
+    WSNERF_FILE_CHECK(fs::is_directory(dataset.root, ec), dataset.root,
+                      "dataset '", dataset.name, "': folder does not exist");
+    std::vector<std::string> scenes = dataset.scenes;
+    if (scenes.empty()) {
+      for (const auto& entry : fs::directory_iterator(dataset.root))
+        if (entry.is_directory()) scenes.push_back(entry.path().filename().string());
+      std::sort(scenes.begin(), scenes.end());
+    }
+    WSNERF_FILE_CHECK(!scenes.empty(), dataset.root, "dataset '", dataset.name, "' has no scenes");
+    for (const std::string& scene : scenes) {
+      const fs::path scene_dir = fs::path(dataset.root) / scene;
+      WSNERF_FILE_CHECK(fs::is_directory(scene_dir, ec), scene_dir.string(),
+                        "scene folder does not exist");
+      for (const std::string& method : dataset.methods.empty() ? spec.methods : dataset.methods) {
+        for (uint64_t seed : spec.seeds) {
+          Job job;
+          job.dataset = dataset.name;
+          job.scene = scene;
+          job.method = method;
+          job.seed = seed;
+          job.scene_dir = scene_dir.string();
+          // Method names may contain '/' (ablations such as ws-nerf/no-mamba): keep one level.
+          std::string method_dir = method;
+          std::replace(method_dir.begin(), method_dir.end(), '/', '+');
+          job.run_dir = (fs::path(runs_root) / spec.name / dataset.name / scene / method_dir /
+                         ("seed" + std::to_string(seed)))
+                            .string();
+          job.overrides = spec.overrides;
+          auto it = spec.method_overrides.find(method);
+          if (it != spec.method_overrides.end())
+            job.overrides.insert(job.overrides.end(), it->second.begin(), it->second.end());
+          jobs.push_back(job);
+        }
+      }
+    }
+  }
+  return jobs;
+}
+
+}  // namespace wsnerf

@@ -1,0 +1,52 @@
+#pragma once
+// Experiment matrices (SPEC section 8): datasets x scenes x methods x seeds with per-method
+// overrides, resolved into jobs whose run directories follow SPEC section 2:
+//   <runs_root>/<matrix>/<dataset>/<scene>/<method>/seed<k>/
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/json_config.h"
+
+namespace wsnerf {
+
+struct MatrixDataset {
+  std::string name;                 // e.g. "motion"; Table I groups by motion|defocus|real|sb
+  std::string root;                 // folder whose sub-folders are scenes (relative to the file)
+  std::vector<std::string> scenes;  // scene folder names; empty = every sub-folder of root
+  std::vector<std::string> methods; // methods run on this dataset; empty = the matrix's methods
+};
+
+struct MatrixSpec {
+  std::string name = "matrix";
+  std::string preset = "tiny";                       // training preset of every job
+  std::vector<MatrixDataset> datasets;
+  std::vector<std::string> methods;
+  std::vector<uint64_t> seeds = {0};
+  std::vector<std::string> overrides;                // --set style, for every job
+  std::map<std::string, std::vector<std::string>> method_overrides;  // per method
+  std::string protocol = "auto";
+  void Check() const;
+};
+
+// Parses a matrix JSON; `source` names it in errors and relative roots resolve against
+// `base_dir`. Unknown keys, wrong types, unknown methods are UserErrors naming the key.
+MatrixSpec ParseMatrix(const Json& json, const std::string& source, const std::string& base_dir);
+// Relative dataset roots resolve against data_root, or against the file's folder when empty.
+MatrixSpec ReadMatrixFile(const std::string& path, const std::string& data_root = "");
+
+struct Job {
+  std::string dataset, scene, method;
+  uint64_t seed = 0;
+  std::string scene_dir;
+  std::string run_dir;
+  std::vector<std::string> overrides;  // matrix-wide then per-method
+};
+
+// Every job of the matrix in a stable order (dataset, scene, method, seed). Scene folders must
+// exist (UserError naming the folder otherwise).
+std::vector<Job> ResolveJobs(const MatrixSpec& spec, const std::string& runs_root);
+
+}  // namespace wsnerf

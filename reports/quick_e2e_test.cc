@@ -1,0 +1,64 @@
+// End to end: `wsnerf quick --preset tiny` with a one-scene matrix generates data, trains the
+// three native methods, writes results and tables; running it again redoes nothing.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "core/atomic_file.h"
+#include "core/json_config.h"
+#include "core/testing.h"
+
+namespace wsnerf {
+namespace {
+
+int RunWsnerf(const std::string& args, std::string* output) {
+  FILE* pipe = popen((std::string(WSNERF_EXE) + " " + args + " 2>&1").c_str(), "r");
+  std::array<char, 4096> buffer{};
+  size_t n;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) output->append(buffer.data(), n);
+  const int status = pclose(pipe);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(QuickE2eTest, TinyQuickJobProducesTablesAndResumesWithoutRedoingWork) {
+  const std::string dir = testing::MakeTempDir("quick_e2e");
+  WriteJsonFile(dir + "/matrix.json", Json::parse(R"({
+      "name": "tiny", "preset": "tiny",
+      "datasets": [{"name": "motion", "root": "data/motion/test", "scenes": ["scene000"]}],
+      "methods": ["nerf", "bad-nerf", "sharp-oracle"], "seeds": [0],
+      "overrides": ["iterations=60", "checkpoint_every=30"]})"));
+  std::string output;
+  ASSERT_EQ(RunWsnerf("quick --preset tiny --out " + dir + " --matrix " + dir + "/matrix.json", &output),
+            0)
+      << output;
+  EXPECT_NE(output.find("3 to run"), std::string::npos) << output;
+  for (const char* method : {"nerf", "bad-nerf", "sharp-oracle"}) {
+    const std::string results = dir + "/runs/tiny/motion/scene000/" + method + "/seed0/results.json";
+    ASSERT_TRUE(std::filesystem::exists(results)) << results;
+    const Json j = ReadJsonFile(results);
+    EXPECT_EQ(j["method"], method);
+    EXPECT_TRUE(j["mean"]["psnr"].is_number()) << j["mean"];
+    EXPECT_TRUE(j["mean"]["ssim_deblurnerf"].is_number());
+    EXPECT_EQ(j["mean"]["lpips_alex"], "absent");  // no weights given
+  }
+  const std::string table = ReadFileToString(dir + "/tables/table1.md");
+  for (const char* row : {"| nerf |", "| bad-nerf |", "| sharp-oracle |"})
+    EXPECT_NE(table.find(row), std::string::npos) << table;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/data/preview.png"));
+
+  std::string again;
+  ASSERT_EQ(RunWsnerf("quick --preset tiny --out " + dir + " --matrix " + dir + "/matrix.json", &again),
+            0)
+      << again;
+  EXPECT_NE(again.find("kept"), std::string::npos) << again;
+  EXPECT_NE(again.find("3 done, 0 to run"), std::string::npos) << again;
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace wsnerf

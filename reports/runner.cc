@@ -1,0 +1,222 @@
+#include "reports/runner.h"
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <map>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "core/atomic_file.h"
+#include "core/progress.h"
+#include "methods/run_method.h"
+
+extern char** environ;
+
+namespace wsnerf {
+namespace fs = std::filesystem;
+namespace {
+
+RunRequest RequestFor(const MatrixSpec& spec, const Job& job, const RunnerOptions& options) {
+  RunRequest request;
+  request.method = job.method;
+  request.scene_dir = job.scene_dir;
+  request.out_dir = job.run_dir;
+  request.preset = spec.preset;
+  request.overrides = job.overrides;
+  request.seed = job.seed;
+  request.dataset = job.dataset;
+  request.models_dir = options.models_dir;
+  request.protocol = spec.protocol;
+  return request;
+}
+
+std::vector<std::string> TrainArguments(const MatrixSpec& spec, const Job& job,
+                                        const RunnerOptions& options, int threads) {
+  std::vector<std::string> args = {options.executable, "train",
+                                   "--method", job.method,
+                                   "--scene", job.scene_dir,
+                                   "--out", job.run_dir,
+                                   "--preset", spec.preset,
+                                   "--seed", std::to_string(job.seed),
+                                   "--dataset", job.dataset,
+                                   "--protocol", spec.protocol};
+  if (threads > 0) {
+    args.push_back("--threads");
+    args.push_back(std::to_string(threads));
+  }
+  if (!options.models_dir.empty()) {
+    args.push_back("--models");
+    args.push_back(options.models_dir);
+  }
+  for (const std::string& o : job.overrides) {
+    args.push_back("--set");
+    args.push_back(o);
+  }
+  return args;
+}
+
+// Starts `args` with stdout and stderr appended to log_path; returns the child's pid.
+pid_t Spawn(const std::vector<std::string>& args, const std::string& log_path) {
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND,
+                                   0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  posix_spawn_file_actions_addclose(&actions, 0);
+  std::vector<char*> argv;
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, args[0].c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  WSNERF_USER_CHECK(rc == 0, "cannot start ", args[0], ": ", std::strerror(rc));
+  return pid;
+}
+
+std::string SelfExecutable() {
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? "wsnerf" : self.string();
+}
+
+std::string ShellQuote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+}  // namespace
+
+void RunnerOptions::Check() const {
+  WSNERF_USER_CHECK(jobs >= 1, "--jobs must be >= 1");
+  WSNERF_USER_CHECK(threads_per_job >= 0, "--threads-per-job must be >= 0");
+  WSNERF_USER_CHECK(!runs_root.empty(), "--runs must name a folder");
+}
+
+void SlurmOptions::Check() const {
+  WSNERF_USER_CHECK(cpus_per_task >= 1, "slurm: cpus per task must be >= 1");
+  WSNERF_USER_CHECK(max_parallel >= 1, "slurm: array throttle must be >= 1");
+}
+
+std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& options_in) {
+  RunnerOptions options = options_in;
+  options.Check();
+  if (options.executable.empty()) options.executable = SelfExecutable();
+  const std::vector<Job> jobs = ResolveJobs(spec, options.runs_root);
+  WSNERF_USER_CHECK(options.only_job < static_cast<int>(jobs.size()), "--only-job ",
+                    options.only_job, " is out of range (the matrix has ", jobs.size(), " jobs)");
+  std::vector<JobStatus> statuses;
+  std::deque<size_t> todo;
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    JobStatus status{jobs[i], "planned", "", 0};
+    const Json config = ResolveRunConfig(RequestFor(spec, jobs[i], options));
+    if (RunIsDone(jobs[i].run_dir, ConfigHash(config))) {
+      status.state = "done";
+    } else if (options.only_job < 0 || options.only_job == static_cast<int>(i)) {
+      todo.push_back(i);
+    }
+    statuses.push_back(status);
+  }
+  std::printf("matrix %s: %zu jobs, %zu done, %zu to run\n", spec.name.c_str(), jobs.size(),
+              static_cast<size_t>(std::count_if(statuses.begin(), statuses.end(),
+                                                [](const JobStatus& s) { return s.state == "done"; })),
+              todo.size());
+  if (options.dry_run) {
+    for (const JobStatus& s : statuses)
+      std::printf("  %-8s %s\n", s.state.c_str(), s.job.run_dir.c_str());
+    return statuses;
+  }
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = options.threads_per_job > 0 ? options.threads_per_job
+                                                  : std::max(1, cores / options.jobs);
+  std::map<pid_t, std::pair<size_t, std::chrono::steady_clock::time_point>> running;
+  Progress progress("bench " + spec.name, static_cast<int64_t>(todo.size()), "jobs");
+  progress.min_interval_s = 0;
+  int64_t finished = 0;
+  while (!todo.empty() || !running.empty()) {
+    while (!todo.empty() && static_cast<int>(running.size()) < options.jobs) {
+      const size_t i = todo.front();
+      todo.pop_front();
+      CreateDirectories(jobs[i].run_dir);
+      const std::string log = (fs::path(jobs[i].run_dir) / "runner_log.txt").string();
+      std::printf("start  %s\n", jobs[i].run_dir.c_str());
+      std::fflush(stdout);
+      running[Spawn(TrainArguments(spec, jobs[i], options, threads), log)] = {
+          i, std::chrono::steady_clock::now()};
+    }
+    int status = 0;
+    const pid_t pid = waitpid(-1, &status, 0);
+    if (pid < 0) break;
+    auto it = running.find(pid);
+    if (it == running.end()) continue;
+    const size_t i = it->second.first;
+    JobStatus& s = statuses[i];
+    s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - it->second.second)
+                    .count();
+    running.erase(it);
+    const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+    s.state = ok ? "ran" : "failed";
+    if (!ok) {
+      s.message = WIFEXITED(status) ? fmt::format("exit code {}", WEXITSTATUS(status))
+                                    : "killed by a signal";
+      s.message += "; see " + (fs::path(jobs[i].run_dir) / "runner_log.txt").string();
+    }
+    std::printf("%-6s %s (%s)%s%s\n", ok ? "done" : "FAILED", jobs[i].run_dir.c_str(),
+                FormatDuration(s.seconds).c_str(), ok ? "" : ": ", s.message.c_str());
+    progress.Update(++finished);
+  }
+  return statuses;
+}
+
+std::string WriteSlurmScripts(const MatrixSpec& spec, const std::string& matrix_path,
+                              const RunnerOptions& options, const SlurmOptions& slurm) {
+  slurm.Check();
+  const std::vector<Job> jobs = ResolveJobs(spec, options.runs_root);
+  const std::string exe = options.executable.empty() ? SelfExecutable() : options.executable;
+  const fs::path dir = fs::path(options.runs_root) / spec.name / "slurm";
+  CreateDirectories(dir.string());
+  const std::string logs = (dir / "logs").string();
+  CreateDirectories(logs);
+  const std::string matrix = fs::absolute(matrix_path).string();
+  const std::string runs = fs::absolute(options.runs_root).string();
+  std::string models = options.models_dir.empty() ? "" : " --models " + ShellQuote(options.models_dir);
+  std::string header = "#!/bin/bash\n";
+  if (!slurm.partition.empty()) header += "#SBATCH --partition=" + slurm.partition + "\n";
+  std::string array = header +
+      fmt::format("#SBATCH --job-name=wsnerf-{}\n#SBATCH --array=0-{}%{}\n"
+                  "#SBATCH --cpus-per-task={}\n#SBATCH --mem={}\n#SBATCH --time={}\n"
+                  "#SBATCH --output={}/%A_%a.out\n",
+                  spec.name, jobs.size() - 1, slurm.max_parallel, slurm.cpus_per_task, slurm.mem,
+                  slurm.time_limit, logs) +
+      "# One task per job; a task whose results.json is already valid exits at once.\n" +
+      fmt::format("exec {} bench {} --runs {} --only-job \"$SLURM_ARRAY_TASK_ID\" --jobs 1 "
+                  "--threads-per-job {}{}\n",
+                  ShellQuote(exe), ShellQuote(matrix), ShellQuote(runs), slurm.cpus_per_task,
+                  models);
+  std::string tables = header +
+      fmt::format("#SBATCH --job-name=wsnerf-{}-tables\n#SBATCH --cpus-per-task=1\n"
+                  "#SBATCH --time=00:30:00\n#SBATCH --output={}/tables_%j.out\n",
+                  spec.name, logs) +
+      fmt::format("exec {} tables {} --out {}\n", ShellQuote(exe),
+                  ShellQuote((fs::path(runs) / spec.name).string()),
+                  ShellQuote((fs::path(runs) / spec.name / "tables").string()));
+  std::string submit = "#!/bin/bash\nset -euo pipefail\ncd \"$(dirname \"$0\")\"\n"
+                       "array=$(sbatch --parsable array.sbatch)\n"
+                       "sbatch --dependency=afterok:${array} tables.sbatch\n"
+                       "echo \"submitted array ${array} and its tables job\"\n";
+  WriteFileAtomic((dir / "array.sbatch").string(), array);
+  WriteFileAtomic((dir / "tables.sbatch").string(), tables);
+  WriteFileAtomic((dir / "submit.sh").string(), submit);
+  fs::permissions(dir / "submit.sh", fs::perms::owner_exec, fs::perm_options::add);
+  return (dir / "submit.sh").string();
+}
+
+}  // namespace wsnerf

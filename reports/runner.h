@@ -1,0 +1,50 @@
+#pragma once
+// Runs the jobs of a matrix (SPEC section 8): skips done jobs (results.json with the same config
+// hash), runs the rest as `wsnerf train` child processes on a local pool, or writes a Slurm
+// array script. Killing the runner loses nothing: a job is done only once its results.json is
+// written (last, atomically), and an interrupted job resumes from its checkpoint.
+
+#include <string>
+#include <vector>
+
+#include "reports/matrix.h"
+
+namespace wsnerf {
+
+struct RunnerOptions {
+  std::string runs_root = "runs";    // run directories go under <runs_root>/<matrix>/...
+  int jobs = 1;                      // jobs at once on this machine
+  int threads_per_job = 0;           // 0 = cores / jobs
+  bool dry_run = false;              // print the plan, run nothing
+  std::string models_dir;            // passed to every job
+  std::string executable;            // the wsnerf binary (default: this process)
+  int only_job = -1;                 // run only this job index (Slurm array task)
+  void Check() const;
+};
+
+struct JobStatus {
+  Job job;
+  std::string state;  // "done" (skipped), "ran", "failed", "planned"
+  std::string message;
+  double seconds = 0;
+};
+
+// Runs (or plans) the matrix; returns one status per job in ResolveJobs order.
+std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& options);
+
+struct SlurmOptions {
+  std::string partition;        // empty = cluster default
+  int cpus_per_task = 2;
+  std::string time_limit = "04:00:00";
+  int max_parallel = 16;        // array throttle (%N)
+  std::string mem = "8G";
+  void Check() const;
+};
+
+// Writes <runs_root>/<matrix>/slurm/{array.sbatch, tables.sbatch, submit.sh}: one array task per
+// job (%A_%a logs, throttle), and an afterok aggregation job that renders the tables. Returns
+// the path of submit.sh.
+std::string WriteSlurmScripts(const MatrixSpec& spec, const std::string& matrix_path,
+                              const RunnerOptions& options, const SlurmOptions& slurm);
+
+}  // namespace wsnerf

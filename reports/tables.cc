@@ -1,0 +1,358 @@
+#include "reports/tables.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include <fmt/format.h>
+
+#include "core/atomic_file.h"
+
+namespace wsnerf {
+namespace fs = std::filesystem;
+namespace {
+
+// The blurrf protocol's metrics (metrics/protocol.h).
+const std::vector<std::string> kFullReference = {"psnr", "ssim_deblurnerf", "lpips_alex"};
+
+bool HigherIsBetter(const std::string& metric) {
+  return metric.rfind("psnr", 0) == 0 || metric.rfind("ssim", 0) == 0 || metric == "arniqa";
+}
+
+std::string ShortName(const std::string& metric) {
+  if (metric.rfind("ssim", 0) == 0) return "SSIM";
+  if (metric.rfind("psnr", 0) == 0) return "PSNR";
+  if (metric.rfind("lpips", 0) == 0) return "LPIPS";
+  std::string upper = metric;
+  std::transform(upper.begin(), upper.end(), upper.begin(), ::toupper);
+  return upper;
+}
+
+int Decimals(const std::string& metric) {
+  if (metric.rfind("psnr", 0) == 0) return 2;
+  if (metric == "niqe") return 3;
+  return 4;
+}
+
+std::string GroupTitle(const std::string& group) {
+  if (group == "sb") return "SB";
+  std::string t = group;
+  t[0] = static_cast<char>(::toupper(t[0]));
+  return t;
+}
+
+// Paper row names for our method names.
+std::string PaperRowName(const std::string& method, const std::string& paper_key) {
+  static const std::map<std::string, std::string> kResults = {
+      {"deblur-nerf", "Deblur-NeRF"}, {"bad-nerf", "BAD-NeRF"}, {"deepdeblurrf", "DeepDeblurRF"},
+      {"ws-nerf", "WS-NeRF"}};
+  static const std::map<std::string, std::string> kAblation = {
+      {"ws-nerf/no-world-state", "w/o World State"}, {"ws-nerf/no-mamba", "w/o Mamba"},
+      {"ws-nerf/no-fusion", "w/o Multi-strategy Fusion"}, {"ws-nerf", "Full Model"}};
+  const auto& map = paper_key == "table_ablation" ? kAblation : kResults;
+  auto it = map.find(method);
+  return it == map.end() ? "" : it->second;
+}
+
+std::string FormatCell(const Cell& cell, const std::string& metric) {
+  if (cell.absent) return "absent";
+  if (cell.Empty()) return "-";
+  const int d = Decimals(metric);
+  if (cell.seeds < 2) return fmt::format("{:.{}f}", cell.mean, d);
+  return fmt::format("{:.{}f} ± {:.{}f}", cell.mean, d, cell.std, d);
+}
+
+std::vector<std::string> FlatMetrics(const TableSpec& spec) {
+  std::vector<std::string> flat;
+  for (const ColumnGroup& g : spec.groups)
+    for (const std::string& m : g.metrics) flat.push_back(g.name + ":" + m);
+  return flat;
+}
+
+// Best row per column (index) among non-empty, non-absent cells.
+std::vector<int> BestRows(const Table& table) {
+  const std::vector<std::string> flat = FlatMetrics(table.spec);
+  std::vector<int> best(flat.size(), -1);
+  for (size_t c = 0; c < flat.size(); ++c) {
+    const std::string metric = flat[c].substr(flat[c].find(':') + 1);
+    for (size_t r = 0; r < table.rows.size(); ++r) {
+      const Cell& cell = table.cells[r][c];
+      if (cell.Empty() || cell.absent) continue;
+      if (best[c] < 0) {
+        best[c] = static_cast<int>(r);
+        continue;
+      }
+      const double b = table.cells[best[c]][c].mean;
+      if (HigherIsBetter(metric) ? cell.mean > b : cell.mean < b) best[c] = static_cast<int>(r);
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+TableSpec TableOneSpec() {
+  return {"Table I: all results",
+          {{"motion", kFullReference}, {"defocus", kFullReference}, {"real", {"niqe", "arniqa"}},
+           {"sb", kFullReference}},
+          {},
+          "table_results"};
+}
+
+TableSpec TableTwoSpec() {
+  return {"Table II: ablations",
+          {{"motion", kFullReference}, {"defocus", kFullReference}, {"sb", kFullReference}},
+          {"ws-nerf/no-world-state", "ws-nerf/no-mamba", "ws-nerf/no-fusion", "ws-nerf"},
+          "table_ablation"};
+}
+
+std::string DatasetGroup(const std::string& dataset) {
+  static const std::set<std::string> kGroups = {"motion", "defocus", "real", "sb"};
+  if (kGroups.count(dataset)) return dataset;
+  const size_t cut = dataset.find_last_of("-/");
+  if (cut != std::string::npos && kGroups.count(dataset.substr(cut + 1)))
+    return dataset.substr(cut + 1);
+  return "";
+}
+
+Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records) {
+  Table table;
+  table.spec = spec;
+  table.rows = spec.rows;
+  if (table.rows.empty()) {
+    // Ablation variants ("ws-nerf/no-mamba") belong to Table II only.
+    for (const RunRecord& r : records)
+      if (r.method.find('/') == std::string::npos &&
+          std::find(table.rows.begin(), table.rows.end(), r.method) == table.rows.end())
+        table.rows.push_back(r.method);
+  }
+  const std::vector<std::string> flat = FlatMetrics(spec);
+  table.cells.assign(table.rows.size(), std::vector<Cell>(flat.size()));
+  for (size_t r = 0; r < table.rows.size(); ++r) {
+    for (size_t c = 0; c < flat.size(); ++c) {
+      const std::string group = flat[c].substr(0, flat[c].find(':'));
+      const std::string metric = flat[c].substr(flat[c].find(':') + 1);
+      // seed -> scene -> value
+      std::map<uint64_t, std::map<std::string, double>> by_seed;
+      bool absent = false;
+      for (const RunRecord& rec : records) {
+        if (rec.method != table.rows[r] || DatasetGroup(rec.dataset) != group) continue;
+        if (!rec.mean.contains(metric)) continue;
+        if (rec.mean[metric] == "absent") {
+          absent = true;
+          continue;
+        }
+        by_seed[rec.seed][rec.dataset + "/" + rec.scene] = rec.mean[metric].get<double>();
+      }
+      Cell& cell = table.cells[r][c];
+      cell.absent = absent && by_seed.empty();
+      std::vector<double> seed_means;
+      for (const auto& [seed, scenes] : by_seed) {
+        (void)seed;
+        double sum = 0;
+        for (const auto& [scene, v] : scenes) {
+          (void)scene;
+          sum += v;
+        }
+        seed_means.push_back(sum / scenes.size());
+        cell.scenes = std::max(cell.scenes, static_cast<int>(scenes.size()));
+      }
+      cell.seeds = static_cast<int>(seed_means.size());
+      if (cell.seeds > 0) {
+        double mean = 0;
+        for (double v : seed_means) mean += v;
+        mean /= cell.seeds;
+        double var = 0;
+        for (double v : seed_means) var += (v - mean) * (v - mean);
+        cell.mean = mean;
+        cell.std = cell.seeds > 1 ? std::sqrt(var / (cell.seeds - 1)) : 0.0;  // sample std
+      }
+    }
+  }
+  return table;
+}
+
+std::optional<Json> ReadPaperTables(const std::string& path) {
+  std::error_code ec;
+  if (path.empty() || !fs::exists(path, ec)) return std::nullopt;
+  return ReadJsonFile(path);
+}
+
+std::string RenderMarkdown(const Table& table, const std::optional<Json>& paper) {
+  const std::vector<std::string> flat = FlatMetrics(table.spec);
+  const std::vector<int> best = BestRows(table);
+  std::string md = "### " + table.spec.title + " (ours: mean ± std over seeds)\n\n| method |";
+  std::string rule = "|---|";
+  for (const ColumnGroup& g : table.spec.groups) {
+    for (const std::string& m : g.metrics) {
+      md += " " + GroupTitle(g.name) + " " + ShortName(m) + (HigherIsBetter(m) ? "↑" : "↓") + " |";
+      rule += "---|";
+    }
+  }
+  md += "\n" + rule + "\n";
+  if (table.rows.empty()) md += "| (no runs found) |" + std::string(flat.size(), '|') + "\n";
+  for (size_t r = 0; r < table.rows.size(); ++r) {
+    md += "| " + table.rows[r] + " |";
+    for (size_t c = 0; c < flat.size(); ++c) {
+      const std::string metric = flat[c].substr(flat[c].find(':') + 1);
+      std::string text = FormatCell(table.cells[r][c], metric);
+      if (best[c] == static_cast<int>(r) && table.rows.size() > 1) text = "**" + text + "**";
+      md += " " + text + " |";
+    }
+    md += "\n";
+  }
+  std::set<int> seeds, scenes;
+  for (const auto& row : table.cells)
+    for (const Cell& cell : row)
+      if (cell.seeds > 0) {
+        seeds.insert(cell.seeds);
+        scenes.insert(cell.scenes);
+      }
+  md += fmt::format("\nSeeds per cell: {}; scenes per cell: {}. '-' = no run, 'absent' = the "
+                    "metric's weights were not available.\n",
+                    seeds.empty() ? "-" : fmt::format("{}", fmt::join(seeds, ", ")),
+                    scenes.empty() ? "-" : fmt::format("{}", fmt::join(scenes, ", ")));
+  if (paper && paper->contains(table.spec.paper_key)) {
+    md += "\nThe paper's numbers (BlurRF data, as printed; not comparable to our generated data "
+          "except in ordering):\n\n| paper row | ours |";
+    for (const ColumnGroup& g : table.spec.groups)
+      for (const std::string& m : g.metrics) md += " " + GroupTitle(g.name) + " " + ShortName(m) + " |";
+    md += "\n" + rule + "---|\n";
+    const Json& rows = (*paper)[table.spec.paper_key];
+    for (auto it = rows.begin(); it != rows.end(); ++it) {
+      std::string ours = "";
+      for (const std::string& method : table.rows)
+        if (PaperRowName(method, table.spec.paper_key) == it.key()) ours = method;
+      md += "| " + it.key() + " | " + (ours.empty() ? "" : ours) + " |";
+      for (const ColumnGroup& g : table.spec.groups) {
+        const Json& values = it.value().contains(g.name) ? it.value()[g.name] : Json();
+        for (size_t k = 0; k < g.metrics.size(); ++k) {
+          if (values.is_array() && k < values.size())
+            md += " " + fmt::format("{:.{}f}", values[k].get<double>(), Decimals(g.metrics[k])) + " |";
+          else
+            md += " - |";
+        }
+      }
+      md += "\n";
+    }
+  }
+  return md;
+}
+
+std::string RenderLatex(const Table& table) {
+  const std::vector<std::string> flat = FlatMetrics(table.spec);
+  const std::vector<int> best = BestRows(table);
+  std::string tex = "% " + table.spec.title + " (generated by wsnerf tables)\n";
+  tex += "\\begin{tabular}{l" + std::string(flat.size(), 'c') + "}\n\\toprule\n";
+  for (const ColumnGroup& g : table.spec.groups)
+    tex += fmt::format(" & \\multicolumn{{{}}}{{c}}{{{}}}", g.metrics.size(), GroupTitle(g.name));
+  tex += " \\\\\n";
+  size_t col = 2;
+  for (const ColumnGroup& g : table.spec.groups) {
+    tex += fmt::format("\\cmidrule(lr){{{}-{}}}", col, col + g.metrics.size() - 1);
+    col += g.metrics.size();
+  }
+  tex += "\nMethod";
+  for (const ColumnGroup& g : table.spec.groups)
+    for (const std::string& m : g.metrics)
+      tex += " & " + ShortName(m) + (HigherIsBetter(m) ? "$\\uparrow$" : "$\\downarrow$");
+  tex += " \\\\\n\\midrule\n";
+  for (size_t r = 0; r < table.rows.size(); ++r) {
+    tex += table.rows[r];
+    for (size_t c = 0; c < flat.size(); ++c) {
+      const std::string metric = flat[c].substr(flat[c].find(':') + 1);
+      const Cell& cell = table.cells[r][c];
+      std::string text = cell.absent ? "absent"
+                         : cell.Empty() ? "--"
+                                        : fmt::format("{:.{}f}", cell.mean, Decimals(metric));
+      if (cell.seeds > 1) text += fmt::format("$\\pm${:.{}f}", cell.std, Decimals(metric));
+      if (best[c] == static_cast<int>(r) && table.rows.size() > 1) text = "\\textbf{" + text + "}";
+      tex += " & " + text;
+    }
+    tex += " \\\\\n";
+  }
+  tex += "\\bottomrule\n\\end{tabular}\n";
+  return tex;
+}
+
+std::string RenderCsv(const Table& table) {
+  std::string csv = "method,group,metric,mean,std,seeds,scenes,state\n";
+  const std::vector<std::string> flat = FlatMetrics(table.spec);
+  for (size_t r = 0; r < table.rows.size(); ++r) {
+    for (size_t c = 0; c < flat.size(); ++c) {
+      const Cell& cell = table.cells[r][c];
+      const std::string group = flat[c].substr(0, flat[c].find(':'));
+      const std::string metric = flat[c].substr(flat[c].find(':') + 1);
+      const std::string state = cell.absent ? "absent" : cell.Empty() ? "missing" : "ok";
+      csv += fmt::format("{},{},{},{},{},{},{},{}\n", table.rows[r], group, metric,
+                         cell.Empty() || cell.absent ? "" : fmt::format("{:.6g}", cell.mean),
+                         cell.Empty() || cell.absent ? "" : fmt::format("{:.6g}", cell.std),
+                         cell.seeds, cell.scenes, state);
+    }
+  }
+  return csv;
+}
+
+std::string RenderPerSceneMarkdown(const std::vector<RunRecord>& records) {
+  // (dataset, scene, method) -> metric -> values over seeds
+  std::map<std::tuple<std::string, std::string, std::string>, std::map<std::string, std::vector<double>>>
+      cells;
+  std::set<std::string> metrics;
+  for (const RunRecord& r : records) {
+    auto& row = cells[{r.dataset, r.scene, r.method}];
+    for (auto it = r.mean.begin(); it != r.mean.end(); ++it) {
+      metrics.insert(it.key());
+      if (it.value().is_number()) row[it.key()].push_back(it.value().get<double>());
+    }
+  }
+  std::string md = "### Per scene (mean over seeds)\n\n| dataset | scene | method | seeds |";
+  std::string rule = "|---|---|---|---|";
+  for (const std::string& m : metrics) {
+    md += " " + m + " |";
+    rule += "---|";
+  }
+  md += "\n" + rule + "\n";
+  for (const auto& [key, row] : cells) {
+    size_t seeds = 0;
+    for (const auto& [m, v] : row) {
+      (void)m;
+      seeds = std::max(seeds, v.size());
+    }
+    md += fmt::format("| {} | {} | {} | {} |", std::get<0>(key), std::get<1>(key), std::get<2>(key),
+                      seeds);
+    for (const std::string& m : metrics) {
+      auto it = row.find(m);
+      if (it == row.end() || it->second.empty()) {
+        md += " absent |";
+        continue;
+      }
+      double sum = 0;
+      for (double v : it->second) sum += v;
+      md += " " + fmt::format("{:.{}f}", sum / it->second.size(), Decimals(m)) + " |";
+    }
+    md += "\n";
+  }
+  return md;
+}
+
+std::string WriteTables(const std::vector<RunRecord>& records, const std::string& out_dir,
+                        const std::optional<Json>& paper) {
+  CreateDirectories(out_dir);
+  std::string both;
+  int index = 1;
+  for (const TableSpec& spec : {TableOneSpec(), TableTwoSpec()}) {
+    const Table table = BuildTable(spec, records);
+    const std::string md = RenderMarkdown(table, paper);
+    const std::string stem = (fs::path(out_dir) / ("table" + std::to_string(index++))).string();
+    WriteFileAtomic(stem + ".md", md);
+    WriteFileAtomic(stem + ".tex", RenderLatex(table));
+    WriteFileAtomic(stem + ".csv", RenderCsv(table));
+    both += md + "\n";
+  }
+  WriteFileAtomic((fs::path(out_dir) / "per_scene.md").string(), RenderPerSceneMarkdown(records));
+  return both;
+}
+
+}  // namespace wsnerf

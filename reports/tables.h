@@ -1,0 +1,61 @@
+#pragma once
+// Table I (all results: motion | defocus | real | SB) and Table II (ablations: motion | defocus
+// | SB) of the paper, from the result store, as Markdown, LaTeX (booktabs, best in bold) and CSV,
+// plus a per-scene table. Each cell is mean +- std over seeds of the scene-averaged metric.
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "reports/result_store.h"
+
+namespace wsnerf {
+
+struct ColumnGroup {
+  std::string name;                  // motion | defocus | real | sb
+  std::vector<std::string> metrics;  // results.json metric names
+};
+
+struct TableSpec {
+  std::string title;
+  std::vector<ColumnGroup> groups;
+  std::vector<std::string> rows;        // method names in display order; empty = all present
+  std::string paper_key;                // "table_results" | "table_ablation" in the paper file
+};
+TableSpec TableOneSpec();
+TableSpec TableTwoSpec();
+
+// Which column group a dataset belongs to: its name, or its last '-'/'/'-separated token, when
+// that is motion|defocus|real|sb; "" otherwise.
+std::string DatasetGroup(const std::string& dataset);
+
+struct Cell {
+  int seeds = 0;        // number of seeds that contributed
+  int scenes = 0;       // scenes averaged per seed
+  double mean = 0, std = 0;
+  bool absent = false;  // some contributing run reported the metric as absent
+  bool Empty() const { return seeds == 0 && !absent; }
+};
+
+struct Table {
+  TableSpec spec;
+  std::vector<std::string> rows;
+  std::vector<std::vector<Cell>> cells;  // [row][flattened group metric]
+};
+
+Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records);
+
+// The paper's numbers (reference/paper_tables.json layout); nullopt when the file is absent.
+std::optional<Json> ReadPaperTables(const std::string& path);
+
+std::string RenderMarkdown(const Table& table, const std::optional<Json>& paper);
+std::string RenderLatex(const Table& table);
+std::string RenderCsv(const Table& table);
+std::string RenderPerSceneMarkdown(const std::vector<RunRecord>& records);
+
+// Writes table1.{md,tex,csv}, table2.{md,tex,csv}, per_scene.md into out_dir (atomically) and
+// returns the Markdown of both tables.
+std::string WriteTables(const std::vector<RunRecord>& records, const std::string& out_dir,
+                        const std::optional<Json>& paper);
+
+}  // namespace wsnerf

@@ -1,0 +1,88 @@
+#include "reports/tables.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "core/atomic_file.h"
+#include "core/testing.h"
+
+namespace wsnerf {
+namespace {
+
+RunRecord Record(const std::string& method, const std::string& dataset, const std::string& scene,
+                 uint64_t seed, double psnr, Json lpips = 0.2) {
+  Json results = {{"method", method}, {"dataset", dataset}, {"scene", scene}, {"seed", seed},
+                  {"protocol", "blurrf"},
+                  {"mean", {{"psnr", psnr}, {"ssim_deblurnerf", 0.5}, {"lpips_alex", lpips}}}};
+  return ParseRunRecord(results, "mem/results.json");
+}
+
+TEST(TablesTest, CellsAverageScenesThenTakeTheSpreadOverSeeds) {
+  std::vector<RunRecord> records = {
+      Record("nerf", "motion", "a", 0, 20), Record("nerf", "motion", "b", 0, 22),  // seed 0: 21
+      Record("nerf", "motion", "a", 1, 22), Record("nerf", "motion", "b", 1, 24),  // seed 1: 23
+      Record("bad-nerf", "blurrf-like/motion", "a", 0, 25),
+      Record("bad-nerf", "defocus", "a", 0, 26, "absent"),
+      Record("ws-nerf/no-mamba", "motion", "a", 0, 27),
+  };
+  Table table = BuildTable(TableOneSpec(), records);
+  ASSERT_EQ(table.rows, (std::vector<std::string>{"nerf", "bad-nerf"}));  // no ablations
+  const Cell& nerf_psnr = table.cells[0][0];
+  EXPECT_EQ(nerf_psnr.seeds, 2);
+  EXPECT_EQ(nerf_psnr.scenes, 2);
+  EXPECT_DOUBLE_EQ(nerf_psnr.mean, 22.0);
+  EXPECT_NEAR(nerf_psnr.std, std::sqrt(2.0), 1e-12);  // sample std of {21, 23}
+  EXPECT_DOUBLE_EQ(table.cells[1][0].mean, 25.0);
+  EXPECT_TRUE(table.cells[1][5].absent);   // defocus LPIPS of bad-nerf
+  EXPECT_TRUE(table.cells[0][3].Empty());  // nerf has no defocus run
+  const std::string md = RenderMarkdown(table, std::nullopt);
+  EXPECT_NE(md.find("22.00 ± 1.41"), std::string::npos) << md;
+  EXPECT_NE(md.find("**25.00**"), std::string::npos) << md;  // best PSNR in bold
+  EXPECT_NE(md.find("absent"), std::string::npos);
+  const std::string tex = RenderLatex(table);
+  EXPECT_NE(tex.find("\\toprule"), std::string::npos);
+  EXPECT_NE(tex.find("\\textbf{25.00}"), std::string::npos) << tex;
+  EXPECT_NE(RenderCsv(table).find("nerf,motion,psnr,22,1.41421,2,2,ok"), std::string::npos);
+  Table ablation = BuildTable(TableTwoSpec(), records);
+  EXPECT_DOUBLE_EQ(ablation.cells[1][0].mean, 27.0);  // ws-nerf/no-mamba row
+  EXPECT_TRUE(ablation.cells[3][0].Empty());          // full ws-nerf not run
+}
+
+TEST(TablesTest, DatasetGroupsAndPaperNumbers) {
+  EXPECT_EQ(DatasetGroup("motion"), "motion");
+  EXPECT_EQ(DatasetGroup("blurrf-sb"), "sb");
+  EXPECT_EQ(DatasetGroup("synth/defocus"), "defocus");
+  EXPECT_EQ(DatasetGroup("llff"), "");
+  const auto paper = ReadPaperTables(std::string(WSNERF_SOURCE_DIR) + "/configs/paper_tables.json");
+  ASSERT_TRUE(paper.has_value());
+  Table table = BuildTable(TableOneSpec(), {Record("bad-nerf", "motion", "a", 0, 25)});
+  const std::string md = RenderMarkdown(table, paper);
+  EXPECT_NE(md.find("| BAD-NeRF | bad-nerf | 21.74 |"), std::string::npos) << md;
+  EXPECT_FALSE(ReadPaperTables("/nonexistent.json").has_value());
+}
+
+TEST(TablesTest, ResultStoreValidatesFilesAndWritesAllFormats) {
+  const std::string dir = testing::MakeTempDir("tables");
+  WriteJsonFile(dir + "/runs/a/results.json",
+                {{"method", "nerf"}, {"dataset", "motion"}, {"scene", "s"}, {"seed", 0},
+                 {"protocol", "blurrf"}, {"mean", {{"psnr", 20.5}}}});
+  std::vector<RunRecord> records = CollectResults(dir + "/runs");
+  ASSERT_EQ(records.size(), 1u);
+  WriteTables(records, dir + "/tables", std::nullopt);
+  for (const char* f : {"table1.md", "table1.tex", "table1.csv", "table2.md", "per_scene.md"})
+    EXPECT_TRUE(std::filesystem::exists(dir + "/tables/" + f)) << f;
+  WriteJsonFile(dir + "/runs/b/results.json", {{"method", "nerf"}, {"mean", {{"psnr", "x"}}}});
+  try {
+    CollectResults(dir + "/runs");
+    FAIL();
+  } catch (const FileError& e) {
+    EXPECT_EQ(e.path(), dir + "/runs/b/results.json");
+  }
+  WriteFileAtomic(dir + "/runs/b/results.json", "{not json");
+  EXPECT_THROW(CollectResults(dir + "/runs"), FileError);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace wsnerf
