@@ -24,16 +24,16 @@ namespace wsnerf {
 namespace fs = std::filesystem;
 namespace {
 
-// The embedded default matrix of the main job: every native method that exists on each split
-// of the generated data. sharp-oracle needs sharp GT, which the real-like split does not have.
+// The embedded default matrix of the main job: the native methods on the motion split and, with
+// no-reference metrics, on the real-like split (sharp-oracle needs sharp GT, which real-like
+// does not have). Defocus and SB are left out of the default only to keep the CPU job short;
+// `--matrix` runs any other selection (configs/matrices/).
 constexpr const char* kQuickMatrix = R"({
   "name": "quick",
   "preset": "quick",
   "datasets": [
     {"name": "motion",  "root": "data/motion/test"},
-    {"name": "defocus", "root": "data/defocus/test"},
-    {"name": "sb",      "root": "data/sb/test"},
-    {"name": "real",    "root": "data/real/test", "methods": ["nerf", "bad-nerf"]}
+    {"name": "real",    "root": "data/real/test", "methods": ["nerf"]}
   ],
   "methods": ["nerf", "bad-nerf", "sharp-oracle"],
   "seeds": [0]

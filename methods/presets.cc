@@ -24,15 +24,18 @@ Json TrainPreset(const std::string& name) {
     })");
   }
   if (name == "quick") {
+    // Sized to what the CPU trainer does today on 2 cores (measured: ~6.7 s per iteration at
+    // 2048 rays x 7 cameras x 64 samples); see the README's status table.
     return Json::parse(R"({
-      "iterations": 2000,
-      "sampler": {"patch_size": 16, "num_patches": 8},
-      "field": {"encoding": {"num_levels": 12, "log2_table_size": 16, "max_resolution": 1024}},
-      "render": {"max_samples_per_ray": 64, "stratified": true},
-      "occupancy": {"resolution": 64, "warmup_steps": 256, "update_every": 16},
-      "trajectory": {"num_virtual_cameras": 7},
+      "iterations": 150,
+      "sampler": {"patch_size": 16, "num_patches": 4},
+      "field": {"encoding": {"num_levels": 12, "log2_table_size": 16, "max_resolution": 1024},
+                "color_hidden_layers": 1},
+      "render": {"max_samples_per_ray": 48, "stratified": true},
+      "occupancy": {"resolution": 64, "warmup_steps": 64, "update_every": 16},
+      "trajectory": {"num_virtual_cameras": 5},
       "lr_mlp_init": 2e-3, "lr_mlp_final": 2e-4,
-      "checkpoint_every": 500, "log_every": 25, "probe_every": 250
+      "checkpoint_every": 50, "log_every": 10, "probe_every": 50
     })");
   }
   if (name == "paper") {
