@@ -1,28 +1,17 @@
 // End-to-end checks of the wsnerf executable's command-line contract (SPEC section 9).
 
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <array>
-#include <cstdio>
 #include <string>
+
+#include "core/testing.h"
 
 namespace {
 
-struct Result {
-  int exit_code;
-  std::string output;
-};
+using Result = wsnerf::testing::CommandResult;
 
 Result RunWsnerf(const std::string& args) {
-  const std::string command = std::string(WSNERF_EXE) + " " + args + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  std::string output;
-  std::array<char, 4096> buffer{};
-  size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) output.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+  return wsnerf::testing::RunCommand(std::string(WSNERF_EXE) + " " + args);
 }
 
 TEST(WsnerfCliTest, HelpListsBuiltSubcommands) {
@@ -54,12 +43,18 @@ TEST(WsnerfCliTest, UnknownSubcommandsAndOptionsExitTwo) {
 }
 
 TEST(WsnerfCliTest, EverySubcommandHasHelp) {
-  Result list = RunWsnerf("help");
-  for (const char* name : {"version", "models", "quick"}) {
+  const Result list = RunWsnerf("help");
+  int listed = 0;
+  for (const char* name : {"version", "generate", "colmap", "niqe-fit", "train", "render", "eval",
+                           "bench", "tables", "models", "quick"}) {
+    if (list.output.find("  " + std::string(name) + " ") == std::string::npos) continue;
+    ++listed;
     Result r = RunWsnerf(std::string(name) + " --help");
     EXPECT_EQ(r.exit_code, 0) << name;
     EXPECT_NE(r.output.find("Usage"), std::string::npos) << name << ": " << r.output;
+    EXPECT_EQ(RunWsnerf(std::string(name) + " --no-such-option").exit_code, 2) << name;
   }
+  EXPECT_GE(listed, 3);
 }
 
 TEST(WsnerfCliTest, ModelsRejectsAMissingFolder) {

@@ -1,10 +1,7 @@
 // `wsnerf eval` and `wsnerf niqe-fit` end to end on the calibration images.
 
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <string>
 
@@ -14,20 +11,10 @@
 namespace wsnerf {
 namespace {
 
-struct Result {
-  int exit_code;
-  std::string output;
-};
+using Result = testing::CommandResult;
 
 Result RunWsnerf(const std::string& args) {
-  const std::string command = std::string(WSNERF_EXE) + " " + args + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  std::string output;
-  std::array<char, 4096> buffer{};
-  size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) output.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+  return testing::RunCommand(std::string(WSNERF_EXE) + " " + args);
 }
 
 std::string Calib(const std::string& sub) { return testing::SharedData("iqa_calibration/" + sub); }

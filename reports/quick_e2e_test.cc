@@ -2,10 +2,7 @@
 // three native methods, writes results and tables; running it again redoes nothing.
 
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <string>
 
@@ -17,12 +14,9 @@ namespace wsnerf {
 namespace {
 
 int RunWsnerf(const std::string& args, std::string* output) {
-  FILE* pipe = popen((std::string(WSNERF_EXE) + " " + args + " 2>&1").c_str(), "r");
-  std::array<char, 4096> buffer{};
-  size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) output->append(buffer.data(), n);
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  const testing::CommandResult r = testing::RunCommand(std::string(WSNERF_EXE) + " " + args);
+  *output += r.output;
+  return r.exit_code;
 }
 
 TEST(QuickE2eTest, TinyQuickJobProducesTablesAndResumesWithoutRedoingWork) {
