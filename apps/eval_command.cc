@@ -25,7 +25,7 @@ int RunEvalCommand(int argc, char** argv) {
   int threads = 0;
   app.add_option("--pred", pred_dir, "Folder of rendered images")->required();
   app.add_option("--gt", gt_dir, "Folder of ground-truth images (not needed for 'real')");
-  app.add_option("--protocol", protocol, "blurrf | nerfbaselines | real")
+  app.add_option("--protocol", protocol, "blurrf | nerfbaselines | real | all")
       ->capture_default_str();
   app.add_option("--out", out, "Write results JSON here (atomically)");
   app.add_option("--models", models, "Folder with weight files (default: $WSNERF_MODELS)");

@@ -94,3 +94,24 @@ TEST(NiqeFitCommand, FitsAModelThatEvalCanUse) {
 
 }  // namespace
 }  // namespace wsnerf
+
+namespace wsnerf {
+namespace {
+
+TEST(EvalCommand, AllProtocolShowsEveryConventionAndMarksMissingWeightsAbsent) {
+  const testing::CommandResult r = testing::RunCommand(
+      std::string(WSNERF_EXE) + " eval --protocol all --pred " +
+      testing::SharedData("iqa_calibration/dist") + " --gt " +
+      testing::SharedData("iqa_calibration/ref") + " --niqe-model " +
+      testing::SharedData("niqe/modelparameters.mat"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* column : {"psnr_chmean", "ssim_deblurnerf", "ssim_gauss", "ssim_matlab", "niqe"})
+    EXPECT_NE(r.output.find(column), std::string::npos) << column;
+  EXPECT_NE(r.output.find("3.65492"), std::string::npos) << r.output;  // NIQE of I04
+  EXPECT_NE(r.output.find("0.932519"), std::string::npos) << r.output;  // Gaussian SSIM of I04
+  EXPECT_NE(r.output.find("lpips_alex: absent"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("arniqa: absent"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace wsnerf

@@ -24,6 +24,10 @@ const std::vector<Protocol>& Protocols() {
        {"psnr", "ssim_gauss", "lpips_alex", "lpips_vgg"}, false, true},
       {"real", "no-reference quality of real-scene renders: NIQE (lower better), ARNIQA",
        {"niqe", "arniqa"}, false, false},
+      {"all", "every convention side by side (the renders' NIQE/ARNIQA included)",
+       {"psnr", "psnr_chmean", "ssim_deblurnerf", "ssim_gauss", "ssim_matlab", "lpips_alex",
+        "lpips_vgg", "niqe", "arniqa"},
+       false, true},
   };
   return kProtocols;
 }
