@@ -33,6 +33,20 @@ TEST(WsnerfCliTest, VersionReportsLibrariesAndBlas) {
   EXPECT_NE(json.output.find("\"blas\""), std::string::npos);
 }
 
+TEST(WsnerfCliTest, QuietsThreadPoolsUnlessTheUserChose) {
+  Result r = wsnerf::testing::RunCommand(
+      "env -u OMP_WAIT_POLICY -u OPENBLAS_THREAD_TIMEOUT -u WSNERF_KEEP_ENV " +
+      std::string(WSNERF_EXE) + " version");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.output.find("OMP_WAIT_POLICY=PASSIVE OPENBLAS_THREAD_TIMEOUT=4"), std::string::npos)
+      << r.output;
+  Result user = wsnerf::testing::RunCommand("env -u WSNERF_KEEP_ENV OMP_WAIT_POLICY=ACTIVE " +
+                                            std::string(WSNERF_EXE) + " version");
+  EXPECT_NE(user.output.find("OMP_WAIT_POLICY=ACTIVE OPENBLAS_THREAD_TIMEOUT=4"),
+            std::string::npos)
+      << user.output;
+}
+
 TEST(WsnerfCliTest, UnknownSubcommandsAndOptionsExitTwo) {
   Result r = RunWsnerf("frobnicate");
   EXPECT_EQ(r.exit_code, 2);

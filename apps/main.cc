@@ -14,6 +14,7 @@
 
 int main(int argc, char** argv) {
   using namespace wsnerf;
+  ReexecWithQuietThreadPools(argv);
   if (argc < 2) {
     RunHelpCommand(0, nullptr);
     return kExitUserError;
@@ -32,7 +33,7 @@ int main(int argc, char** argv) {
   args.push_back(program.data());
   for (int i = 2; i < argc; ++i) args.push_back(argv[i]);
   try {
-    UseAllCores();  // --threads N of a subcommand may lower it afterwards
+    ConfigureProcess();  // --threads N of a subcommand may lower it afterwards
     return command->run(static_cast<int>(args.size()), args.data());
   } catch (const UserError& e) {
     std::cerr << "error: " << e.what() << "\n";

@@ -62,6 +62,7 @@ int RunVersionCommand(int argc, char** argv) {
     std::printf("  Ceres        %s\n", CERES_VERSION_STRING);
     std::printf("  colmap       %s\n", colmap.empty() ? "not found on PATH" : colmap.c_str());
     std::printf("  threads      %d\n", NumThreads());
+    std::printf("  pools        %s\n", ThreadPoolSettings().c_str());
     std::printf("  device       cpu\n");
     return kExitOk;
   });

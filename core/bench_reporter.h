@@ -32,7 +32,8 @@ class JsonLineReporter : public benchmark::ConsoleReporter {
 // Use instead of BENCHMARK_MAIN().
 #define WSNERF_BENCHMARK_MAIN()                          \
   int main(int argc, char** argv) {                      \
-    ::wsnerf::UseAllCores();                             \
+    ::wsnerf::ReexecWithQuietThreadPools(argv);          \
+    ::wsnerf::ConfigureProcess();                        \
     benchmark::Initialize(&argc, argv);                  \
     ::wsnerf::JsonLineReporter reporter;                 \
     benchmark::RunSpecifiedBenchmarks(&reporter);        \

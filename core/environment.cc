@@ -3,11 +3,19 @@
 #include <ATen/Parallel.h>
 #include <dlfcn.h>
 #include <link.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 #include <torch/csrc/api/include/torch/version.h>
 
 #include <cstdlib>
+#include <limits>
 #include <string>
 #include <thread>
+#include <utility>
+#ifdef __linux__
+#include <unistd.h>
+#endif
 
 #ifndef WSNERF_VERSION
 #define WSNERF_VERSION "unknown"
@@ -53,12 +61,55 @@ void UseAllCores() {
   if (cores > 0) at::set_num_threads(static_cast<int>(cores));
 }
 
+std::string ThreadPoolSettings() {
+  auto get = [](const char* name) {
+    const char* v = std::getenv(name);
+    return std::string(name) + "=" + (v != nullptr ? v : "unset");
+  };
+  return get("OMP_WAIT_POLICY") + " " + get("OPENBLAS_THREAD_TIMEOUT");
+}
+
+void KeepFreedMemoryInHeap() {
+#ifdef __GLIBC__
+  // M_MMAP_THRESHOLD cannot exceed 32 MB, smaller than a step's activations: turn mmap off.
+  mallopt(M_MMAP_MAX, 0);
+  mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
+#endif
+}
+
+void ReexecWithQuietThreadPools(char** argv) {
+#ifdef __linux__
+  if (std::getenv("WSNERF_KEEP_ENV") != nullptr) return;
+  bool changed = false;
+  for (const auto& [name, value] : {std::pair<const char*, const char*>{"OMP_WAIT_POLICY", "PASSIVE"},
+                                    {"OPENBLAS_THREAD_TIMEOUT", "4"}}) {
+    if (std::getenv(name) == nullptr) {
+      setenv(name, value, 0);
+      changed = true;
+    }
+  }
+  // WSNERF_KEEP_ENV also guards against a loop should the variables not survive exec.
+  if (!changed) return;
+  setenv("WSNERF_KEEP_ENV", "1", 1);
+  execv("/proc/self/exe", argv);
+  unsetenv("WSNERF_KEEP_ENV");  // exec failed: go on with the spinning pools
+#else
+  (void)argv;
+#endif
+}
+
+void ConfigureProcess() {
+  UseAllCores();
+  KeepFreedMemoryInHeap();
+}
+
 Json EnvironmentJson(const std::string& device) {
   return Json{{"wsnerf_version", ProjectVersion()},
               {"git_commit", GitCommit()},
               {"libtorch", LibtorchVersion()},
               {"blas", BlasLibrary()},
               {"threads", NumThreads()},
+              {"thread_pools", ThreadPoolSettings()},
               {"device", device}};
 }
 

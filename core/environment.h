@@ -15,6 +15,21 @@ int NumThreads();
 // libtorch defaults to the number of *physical* cores it detects, which is 1 on some 2-vCPU
 // machines; use every core the process may run on unless OMP_NUM_THREADS says otherwise.
 void UseAllCores();
+// glibc returns every freed block above 32 MB to the kernel (mmap/munmap), so each training step
+// page-faults its large activations in again (measured: ~40 s of kernel time per 45 steps).
+// Keep freed memory in the heap instead; a no-op outside glibc.
+void KeepFreedMemoryInHeap();
+// OpenBLAS worker threads spin in sched_yield for ~0.1 s after each GEMM and libgomp's workers
+// spin as well, so on 2 cores the two pools steal time from each other (measured: a training
+// process spent 11 s of 31 s in the kernel; 2 s with these settings, ~20% faster). Both pools read
+// their settings only when the libraries load, so when OMP_WAIT_POLICY or
+// OPENBLAS_THREAD_TIMEOUT is unset this sets them (PASSIVE, 4) and re-executes the program once
+// (Linux; a no-op elsewhere, when WSNERF_KEEP_ENV is set, or if exec fails).
+void ReexecWithQuietThreadPools(char** argv);
+// "OMP_WAIT_POLICY=... OPENBLAS_THREAD_TIMEOUT=..." as this process runs with.
+std::string ThreadPoolSettings();
+// What main() and every benchmark call first: UseAllCores() and KeepFreedMemoryInHeap().
+void ConfigureProcess();
 // Environment block of results.json.
 Json EnvironmentJson(const std::string& device);
 

@@ -94,6 +94,7 @@ class Trainer : public TrainerAccess {
   // The last recorded value of every telemetry scalar.
   const Json& last_telemetry() const { return last_telemetry_; }
   int64_t rays_rendered() const { return rays_rendered_; }
+  double last_samples_per_ray() const { return last_samples_per_ray_; }
   double train_seconds() const { return train_seconds_; }
 
   // TrainerAccess

@@ -7,6 +7,7 @@
 
 #include <cstdio>
 
+#include "core/bench_reporter.h"
 #include "core/testing.h"
 #include "ws_nerf/trainer.h"
 #include "ws_nerf/trainer_test_scene.h"
@@ -48,11 +49,11 @@ void BM_TrainStep(benchmark::State& state) {
   std::printf("{\"bench\":\"train_step\",\"virtual_cameras\":%d,\"pixels_per_step\":4096,"
               "\"rays_per_s\":%.0f,\"pixels_per_s\":%.0f,\"samples_per_ray\":%.2f,\"threads\":%d}\n",
               n, rays_per_s, rays_per_s / n,
-              trainer.last_telemetry().value("samples_per_ray", 0.0), at::get_num_threads());
+              trainer.last_samples_per_ray(), at::get_num_threads());
 }
 BENCHMARK(BM_TrainStep)->Arg(7)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(5);
 
 }  // namespace
 }  // namespace wsnerf
 
-BENCHMARK_MAIN();
+WSNERF_BENCHMARK_MAIN();
