@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <string>
 
 #include "core/testing.h"
@@ -31,6 +32,16 @@ TEST(WsnerfCliTest, VersionReportsLibrariesAndBlas) {
   Result json = RunWsnerf("version --json");
   EXPECT_EQ(json.exit_code, 0);
   EXPECT_NE(json.output.find("\"blas\""), std::string::npos);
+}
+
+TEST(WsnerfCliTest, MatrixProductsRunOnOpenBlasNotAtlas) {
+  // Ceres' exported link line once made libtorch's sgemm_ bind to single-threaded ATLAS.
+  if (!std::filesystem::exists("/usr/lib/x86_64-linux-gnu/openblas-pthread/libblas.so.3")) {
+    GTEST_SKIP() << "OpenBLAS is not installed";
+  }
+  Result r = RunWsnerf("version");
+  EXPECT_NE(r.output.find("openblas"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("atlas"), std::string::npos) << r.output;
 }
 
 TEST(WsnerfCliTest, QuietsThreadPoolsUnlessTheUserChose) {

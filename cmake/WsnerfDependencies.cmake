@@ -2,7 +2,18 @@
 find_package(Torch REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs dnn calib3d)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+# Debian's static Ceres exports ATLAS's libf77blas/libatlas next to libblas, and FindBLAS (run
+# for SuiteSparse by CeresConfig) prefers ATLAS too. Linked into our executables they precede
+# libtorch, so libtorch's sgemm_ resolved to single-threaded ATLAS (measured: 67% of a training
+# step in libatlas, one core busy). libblas.so (the update-alternatives choice: OpenBLAS)
+# provides every symbol Ceres and SuiteSparse need: ask FindBLAS for it and drop ATLAS.
+set(BLA_VENDOR Generic)
 find_package(Ceres REQUIRED)
+get_target_property(_ceres_links Ceres::ceres INTERFACE_LINK_LIBRARIES)
+if(_ceres_links)
+  list(FILTER _ceres_links EXCLUDE REGEX "lib(f77blas|atlas)\\.so")
+  set_target_properties(Ceres::ceres PROPERTIES INTERFACE_LINK_LIBRARIES "${_ceres_links}")
+endif()
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)

@@ -27,16 +27,6 @@
 namespace wsnerf {
 namespace {
 
-int FindBlas(struct dl_phdr_info* info, size_t, void* data) {
-  std::string name = info->dlpi_name != nullptr ? info->dlpi_name : "";
-  auto* out = static_cast<std::string*>(data);
-  if (name.find("libblas") != std::string::npos || name.find("libopenblas") != std::string::npos ||
-      name.find("libatlas") != std::string::npos || name.find("libmkl") != std::string::npos) {
-    if (out->empty()) *out = name;
-  }
-  return 0;
-}
-
 }  // namespace
 
 std::string ProjectVersion() { return WSNERF_VERSION; }
@@ -44,10 +34,15 @@ std::string GitCommit() { return WSNERF_GIT_COMMIT; }
 std::string LibtorchVersion() { return TORCH_VERSION; }
 
 std::string BlasLibrary() {
-  std::string found;
-  dl_iterate_phdr(FindBlas, &found);
-  if (found.empty()) return "none loaded";
+  // The library that the dynamic linker binds sgemm_ to, as libtorch's matrix products do. With
+  // several BLAS loaded (e.g. ATLAS pulled in by a dependency) the first in load order wins.
+  void* symbol = dlsym(RTLD_DEFAULT, "sgemm_");
+  Dl_info info;
+  if (symbol == nullptr || dladdr(symbol, &info) == 0 || info.dli_fname == nullptr) {
+    return "none loaded";
+  }
   // Debian's libblas.so.3 is an alternatives symlink: report the file it resolves to.
+  std::string found = info.dli_fname;
   char resolved[4096];
   if (realpath(found.c_str(), resolved) != nullptr) found = resolved;
   return found;

@@ -4,7 +4,7 @@
 # marked block below.
 set(WSNERF_WS_NERF_KERNEL_SOURCES
   hash_encoding.cc sh_encoding.cc contraction.cc field.cc occupancy_grid.cc ray_marching.cc
-  compositing.cc renderer.cc)
+  sample_pruning.cc compositing.cc renderer.cc)
 set(WSNERF_WS_NERF_TRAINER_SOURCES)
 set(WSNERF_WS_NERF_TRAINER_TESTS)
 set(WSNERF_WS_NERF_TRAINER_DEPS)
@@ -40,7 +40,7 @@ endif()
 # Kernel/field tests (fast: parity, gradcheck, determinism, a tiny fit) and benchmarks.
 wsnerf_test(wsnerf_ws_nerf_kernels_test
   SOURCES hash_encoding_test.cc sh_encoding_test.cc contraction_test.cc compositing_test.cc
-          ray_marching_test.cc field_test.cc renderer_test.cc
+          ray_marching_test.cc sample_pruning_test.cc field_test.cc renderer_test.cc
   DEPS wsnerf_ws_nerf_kernels
   LABELS unit)
 wsnerf_benchmark(wsnerf_ws_nerf_bench SOURCES kernels_bench.cc DEPS wsnerf_ws_nerf_kernels)

@@ -6,7 +6,9 @@
 
 #include <torch/csrc/autograd/grad_mode.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace wsnerf {
 
@@ -17,6 +19,7 @@ void RenderOptions::Check() const {
   WSNERF_USER_CHECK(max_samples_per_ray >= 1 && max_samples_per_ray <= 4096,
                     "render.max_samples_per_ray must be in [1, 4096], got ",
                     max_samples_per_ray);
+  prune.Check();
   for (int k = 0; k < 3; ++k) {
     WSNERF_USER_CHECK(std::isfinite(background[k]), "render.background[", k, "] is not finite");
   }
@@ -25,6 +28,28 @@ void RenderOptions::Check() const {
 double RenderStepSize(const RenderOptions& options) {
   return (options.far - options.near) / options.max_samples_per_ray;
 }
+
+namespace {
+
+// sigma of every marched sample without autograd, in chunks that bound the activations' memory.
+at::Tensor DensityNoGrad(RadianceField& field, const at::Tensor& origins,
+                         const at::Tensor& directions, const PackedSamples& samples) {
+  torch::NoGradGuard no_grad;
+  const int64_t m = samples.NumSamples();
+  const int64_t chunk = int64_t(1) << 18;
+  std::vector<at::Tensor> parts;
+  for (int64_t b = 0; b < m; b += chunk) {
+    const int64_t e = std::min(m, b + chunk);
+    const at::Tensor idx = samples.ray_indices.slice(0, b, e);
+    const at::Tensor pos = origins.detach().index_select(0, idx) +
+                           samples.t.slice(0, b, e).unsqueeze(1) *
+                               directions.detach().index_select(0, idx);
+    parts.push_back(field.QueryDensity(pos));
+  }
+  return parts.size() == 1 ? parts[0] : at::cat(parts);
+}
+
+}  // namespace
 
 RenderOutput Render(RadianceField& field, const Rays& rays, const RenderOptions& options,
                     const OccupancyGrid* occupancy) {
@@ -45,8 +70,16 @@ RenderOutput Render(RadianceField& field, const Rays& rays, const RenderOptions&
     occ = occupancy->binary().to(origins.device());
     res = occupancy->resolution();
   }
-  const PackedSamples samples = MarchRays(origins.detach(), directions.detach(), march,
-                                          field.options().contraction, jitter, occ, res);
+  PackedSamples samples = MarchRays(origins.detach(), directions.detach(), march,
+                                    field.options().contraction, jitter, occ, res);
+  const int64_t marched = samples.NumSamples();
+  if (options.prune.Enabled() && marched > 0) {
+    samples = SelectSamples(samples, ContributingSamples(
+                                         DensityNoGrad(field, origins, directions, samples),
+                                         samples.dt * directions.detach().norm(2, 1).index_select(
+                                                          0, samples.ray_indices),
+                                         samples.ray_offsets, options.prune));
+  }
   const at::Tensor& idx = samples.ray_indices;
   // Positions carry autograd to the (possibly pose-dependent) origins and directions.
   at::Tensor pos = origins.index_select(0, idx) +
@@ -64,6 +97,7 @@ RenderOutput Render(RadianceField& field, const Rays& rays, const RenderOptions&
   out.depth = comp.depth;
   out.accumulation = comp.accumulation;
   out.num_samples = samples.NumSamples();
+  out.num_marched_samples = marched;
   return out;
 }
 
@@ -82,6 +116,7 @@ RenderOutput RenderNoGrad(RadianceField& field, const Rays& rays, const RenderOp
     depth.push_back(part.depth);
     acc.push_back(part.accumulation);
     out.num_samples += part.num_samples;
+    out.num_marched_samples += part.num_marched_samples;
   }
   if (n == 0) {
     out.rgb = at::zeros({0, 3}, at::kFloat);

@@ -8,6 +8,7 @@
 #include "core/camera.h"
 #include "ws_nerf/field.h"
 #include "ws_nerf/occupancy_grid.h"
+#include "ws_nerf/sample_pruning.h"
 
 #include <ATen/ATen.h>
 
@@ -26,6 +27,8 @@ struct RenderOptions {
   bool stratified = false;
   // Skip cells the occupancy grid marks empty (when a grid is passed to Render).
   bool use_occupancy = true;
+  // Samples dropped after a no-grad density pass (behind opaque surfaces, too transparent).
+  PruneOptions prune;
   // Linear radiance composited behind the ray: rgb += (1 - accumulation) * background.
   std::array<double, 3> background = {0, 0, 0};
 
@@ -40,7 +43,8 @@ struct RenderOutput {
   at::Tensor rgb;           // [R,3] linear radiance (background included)
   at::Tensor depth;         // [R] expected t (units of |d|), not normalized by accumulation
   at::Tensor accumulation;  // [R] sum of weights (opacity)
-  int64_t num_samples = 0;  // packed samples evaluated by the field
+  int64_t num_samples = 0;         // packed samples evaluated by the field (after pruning)
+  int64_t num_marched_samples = 0; // samples the marcher produced (density-only pass)
 };
 
 // rays: origins/directions [R,3] float32 (may require grad). occupancy may be null. Stratified

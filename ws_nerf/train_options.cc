@@ -78,6 +78,8 @@ Json TrainerOptionsToJson(const TrainerOptions& o) {
                  {"max_samples_per_ray", o.render.max_samples_per_ray},
                  {"stratified", o.render.stratified},
                  {"use_occupancy", o.render.use_occupancy},
+                 {"early_stop_eps", o.render.prune.early_stop_eps},
+                 {"alpha_threshold", o.render.prune.alpha_threshold},
                  {"background", ToJson(o.render.background)}};
   Json occupancy = {{"resolution", o.occupancy.resolution},
                     {"threshold", o.occupancy.threshold},
@@ -165,6 +167,8 @@ void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOpt
     x.Read("max_samples_per_ray", &o->render.max_samples_per_ray);
     x.Read("stratified", &o->render.stratified);
     x.Read("use_occupancy", &o->render.use_occupancy);
+    x.Read("early_stop_eps", &o->render.prune.early_stop_eps);
+    x.Read("alpha_threshold", &o->render.prune.alpha_threshold);
     ReadArray3(x, "background", &o->render.background);
     x.Finish();
   }

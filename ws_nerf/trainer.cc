@@ -273,6 +273,8 @@ double Trainer::Step() {
   rays_rendered_ += rays.Size();
   last_step_rays_per_s_ = rays.Size() / std::max(seconds, 1e-9);
   last_samples_per_ray_ = static_cast<double>(out.num_samples) / std::max<int64_t>(1, rays.Size());
+  last_marched_per_ray_ =
+      static_cast<double>(out.num_marched_samples) / std::max<int64_t>(1, rays.Size());
   terms["loss"] = loss_value;
   for (const auto& [k, v] : terms) window_sum_[k] += v;
   ++window_count_;
@@ -298,6 +300,7 @@ void Trainer::WriteTelemetry(double loss, const std::map<std::string, double>& e
   }
   record["rays_per_s"] = last_step_rays_per_s_;
   record["samples_per_ray"] = last_samples_per_ray_;
+  record["marched_samples_per_ray"] = last_marched_per_ray_;
   record["occupied_fraction"] = occupancy_->OccupiedFraction();
   record["train_seconds"] = train_seconds_;
   for (const auto& [k, v] : hooks_->Telemetry()) record[k] = v;

@@ -95,6 +95,7 @@ class Trainer : public TrainerAccess {
   const Json& last_telemetry() const { return last_telemetry_; }
   int64_t rays_rendered() const { return rays_rendered_; }
   double last_samples_per_ray() const { return last_samples_per_ray_; }
+  double last_marched_per_ray() const { return last_marched_per_ray_; }
   double train_seconds() const { return train_seconds_; }
 
   // TrainerAccess
@@ -140,7 +141,8 @@ class Trainer : public TrainerAccess {
   int64_t rays_rendered_ = 0;
   double train_seconds_ = 0;
   double last_step_rays_per_s_ = 0;
-  double last_samples_per_ray_ = 0;
+  double last_samples_per_ray_ = 0;   // with gradients, after pruning
+  double last_marched_per_ray_ = 0;   // before pruning (density-only pass)
   double last_probe_psnr_ = 0;
   int64_t last_good_checkpoint_step_ = -1;
   std::map<std::string, double> window_sum_;

@@ -47,9 +47,10 @@ void BM_TrainStep(benchmark::State& state) {
   state.counters["rays_per_s"] = rays_per_s;
   state.counters["pixels_per_s"] = rays_per_s / n;
   std::printf("{\"bench\":\"train_step\",\"virtual_cameras\":%d,\"pixels_per_step\":4096,"
-              "\"rays_per_s\":%.0f,\"pixels_per_s\":%.0f,\"samples_per_ray\":%.2f,\"threads\":%d}\n",
-              n, rays_per_s, rays_per_s / n,
-              trainer.last_samples_per_ray(), at::get_num_threads());
+              "\"rays_per_s\":%.0f,\"pixels_per_s\":%.0f,\"samples_per_ray\":%.2f,"
+              "\"marched_samples_per_ray\":%.2f,\"threads\":%d}\n",
+              n, rays_per_s, rays_per_s / n, trainer.last_samples_per_ray(),
+              trainer.last_marched_per_ray(), at::get_num_threads());
 }
 BENCHMARK(BM_TrainStep)->Arg(7)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(5);
 
