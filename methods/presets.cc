@@ -16,7 +16,7 @@ Json TrainPreset(const std::string& name) {
       "sampler": {"patch_size": 16, "num_patches": 4},
       "field": {"encoding": {"num_levels": 8, "log2_table_size": 14, "max_resolution": 512},
                 "density_hidden_width": 32, "color_hidden_width": 32, "color_hidden_layers": 1},
-      "render": {"max_samples_per_ray": 48, "stratified": true},
+      "render": {"max_samples_per_ray": 48, "stratified": true, "random_background": true},
       "occupancy": {"resolution": 32, "warmup_steps": 64, "update_every": 8},
       "trajectory": {"num_virtual_cameras": 5},
       "lr_mlp_init": 2e-3, "lr_mlp_final": 2e-4,
@@ -24,18 +24,19 @@ Json TrainPreset(const std::string& name) {
     })");
   }
   if (name == "quick") {
-    // Sized to what the CPU trainer does today on 2 cores (measured: ~6.7 s per iteration at
-    // 2048 rays x 7 cameras x 64 samples); see the README's status table.
+    // Sized to the measured CPU trainer on 2 cores (~12k rays/s at 48 samples per ray): about
+    // 2 minutes for nerf and sharp-oracle and 9 for bad-nerf (5 virtual cameras) on a 192x128
+    // quick scene; see the README's status table.
     return Json::parse(R"({
-      "iterations": 150,
-      "sampler": {"patch_size": 16, "num_patches": 4},
+      "iterations": 600,
+      "sampler": {"patch_size": 16, "num_patches": 8},
       "field": {"encoding": {"num_levels": 12, "log2_table_size": 16, "max_resolution": 1024},
                 "color_hidden_layers": 1},
-      "render": {"max_samples_per_ray": 48, "stratified": true},
+      "render": {"max_samples_per_ray": 48, "stratified": true, "random_background": true},
       "occupancy": {"resolution": 64, "warmup_steps": 64, "update_every": 16},
       "trajectory": {"num_virtual_cameras": 5},
-      "lr_mlp_init": 2e-3, "lr_mlp_final": 2e-4,
-      "checkpoint_every": 50, "log_every": 10, "probe_every": 50
+      "lr_mlp_init": 1e-2, "lr_mlp_final": 1e-3,
+      "checkpoint_every": 200, "log_every": 10, "probe_every": 100
     })");
   }
   if (name == "paper") {
@@ -43,7 +44,7 @@ Json TrainPreset(const std::string& name) {
       "iterations": 200000,
       "sampler": {"patch_size": 16, "num_patches": 16},
       "field": {"encoding": {"num_levels": 16, "log2_table_size": 19, "max_resolution": 2048}},
-      "render": {"max_samples_per_ray": 128, "stratified": true},
+      "render": {"max_samples_per_ray": 128, "stratified": true, "random_background": true},
       "occupancy": {"resolution": 128, "warmup_steps": 256, "update_every": 16},
       "trajectory": {"num_virtual_cameras": 7},
       "checkpoint_every": 5000, "log_every": 100, "probe_every": 5000

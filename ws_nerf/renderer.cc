@@ -90,9 +90,12 @@ RenderOutput Render(RadianceField& field, const Rays& rays, const RenderOptions&
   const CompositeOutput comp =
       Composite(field_out.sigma, field_out.rgb, samples.t, dt, samples.ray_offsets);
   RenderOutput out;
-  at::Tensor background = at::tensor({options.background[0], options.background[1],
-                                      options.background[2]}, at::kDouble)
-                              .to(origins.device(), at::kFloat);
+  at::Tensor background =
+      options.random_background
+          ? at::rand({num_rays, 3}, at::kFloat).to(origins.device())
+          : at::tensor({options.background[0], options.background[1], options.background[2]},
+                       at::kDouble)
+                .to(origins.device(), at::kFloat);
   out.rgb = comp.rgb + (1 - comp.accumulation).unsqueeze(1) * background;
   out.depth = comp.depth;
   out.accumulation = comp.accumulation;

@@ -31,6 +31,10 @@ struct RenderOptions {
   PruneOptions prune;
   // Linear radiance composited behind the ray: rgb += (1 - accumulation) * background.
   std::array<double, 3> background = {0, 0, 0};
+  // Training: a uniform random background per ray instead (instant-ngp, nerfacc), so that no
+  // colour can be explained by transparency and the geometry turns opaque early; that is also
+  // what lets early stopping prune samples behind the surfaces.
+  bool random_background = false;
 
   void Check() const;
 };

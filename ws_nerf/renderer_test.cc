@@ -190,3 +190,45 @@ TEST(Renderer, TinyFitReducesLoss) {
 
 }  // namespace
 }  // namespace wsnerf
+
+namespace wsnerf {
+namespace {
+
+TEST(Renderer, PruningSkipsSamplesBehindOpaqueMatterAndKeepsTheImage) {
+  at::manual_seed(21);
+  FieldOptions opaque = TinyField();
+  opaque.density_bias = 3.0;  // sigma ~ 20 everywhere: tau per step ~ 1.7
+  RadianceField field(opaque);
+  Rays rays = GridRays(8);
+  RenderOptions full = Options();
+  full.prune.early_stop_eps = 0;
+  RenderOptions pruned = Options();  // default early_stop_eps = 1e-4
+  RenderOutput a = RenderNoGrad(field, rays, full);
+  RenderOutput b = RenderNoGrad(field, rays, pruned);
+  EXPECT_EQ(a.num_samples, a.num_marched_samples);
+  EXPECT_EQ(b.num_marched_samples, a.num_samples);
+  EXPECT_LT(b.num_samples, a.num_samples / 2);
+  EXPECT_LT((a.rgb - b.rgb).abs().max().item<double>(), 1e-3);
+}
+
+TEST(Renderer, RandomBackgroundShowsThroughEmptySpaceOnly) {
+  at::manual_seed(22);
+  FieldOptions empty = TinyField();
+  empty.density_bias = -30.0;  // sigma ~ 0: every ray sees the background
+  RadianceField field(empty);
+  Rays rays = GridRays(4);
+  RenderOptions options = Options();
+  options.random_background = true;
+  RenderOutput a = RenderNoGrad(field, rays, options);
+  RenderOutput b = RenderNoGrad(field, rays, options);
+  EXPECT_GT((a.rgb - b.rgb).abs().max().item<double>(), 0.1);
+  EXPECT_GE(a.rgb.min().item<double>(), 0.0);
+  EXPECT_LE(a.rgb.max().item<double>(), 1.0);
+  options.random_background = false;
+  options.background = {0.25, 0.5, 0.75};
+  RenderOutput c = RenderNoGrad(field, rays, options);
+  EXPECT_NEAR(c.rgb.select(1, 1).mean().item<double>(), 0.5, 1e-4);
+}
+
+}  // namespace
+}  // namespace wsnerf

@@ -80,6 +80,7 @@ Json TrainerOptionsToJson(const TrainerOptions& o) {
                  {"use_occupancy", o.render.use_occupancy},
                  {"early_stop_eps", o.render.prune.early_stop_eps},
                  {"alpha_threshold", o.render.prune.alpha_threshold},
+                 {"random_background", o.render.random_background},
                  {"background", ToJson(o.render.background)}};
   Json occupancy = {{"resolution", o.occupancy.resolution},
                     {"threshold", o.occupancy.threshold},
@@ -169,6 +170,7 @@ void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOpt
     x.Read("use_occupancy", &o->render.use_occupancy);
     x.Read("early_stop_eps", &o->render.prune.early_stop_eps);
     x.Read("alpha_threshold", &o->render.prune.alpha_threshold);
+    x.Read("random_background", &o->render.random_background);
     ReadArray3(x, "background", &o->render.background);
     x.Finish();
   }

@@ -248,6 +248,7 @@ double Trainer::Step() {
   at::Tensor recon = (renders.blurry - batch.targets).pow(2).mean();
   terms["loss_recon"] = recon.item<double>();
   terms["psnr_batch"] = terms["loss_recon"] > 0 ? -10 * std::log10(terms["loss_recon"]) : 99.0;
+  terms["accumulation"] = renders.accumulation.mean().item<double>();
   at::Tensor loss = hooks_->ReconstructionWeight(step_) * recon;
   if (trajectories_ && options_.trajectory_reg_weight > 0) {
     at::Tensor slots = at::tensor(std::vector<int64_t>(batch.slots.begin(), batch.slots.end()));
@@ -384,6 +385,7 @@ void Trainer::Restore(const std::string& path) {
 RenderOptions Trainer::EvalRenderOptions() const {
   RenderOptions o = options_.render;
   o.stratified = false;
+  o.random_background = false;
   if (options_.eval_samples_per_ray > 0) o.max_samples_per_ray = options_.eval_samples_per_ray;
   return o;
 }
