@@ -122,6 +122,16 @@ CameraTrajectories::CameraTrajectories(int num_views, const TrajectoryOptions& o
   control_.set_requires_grad(true);
 }
 
+void CameraTrajectories::AnchorMiddle() {
+  at::NoGradGuard no_grad;
+  const at::Tensor weights =
+      options_.model == "cubic"
+          ? at::tensor({1.0f, 23.0f, 23.0f, 1.0f}, at::kFloat) / 48.0f
+          : at::tensor({0.5f, 0.5f}, at::kFloat);
+  const at::Tensor middle = (control_ * weights.view({1, -1, 1})).sum(1, /*keepdim=*/true);
+  control_.sub_(middle);
+}
+
 at::Tensor CameraTrajectories::Times() const {
   const int n = options_.num_virtual_cameras;
   if (n == 1) return at::full({1}, 0.5f, at::kFloat);

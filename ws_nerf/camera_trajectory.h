@@ -23,6 +23,13 @@ struct TrajectoryOptions {
   int num_virtual_cameras = 7;
   // Standard deviation of the Gaussian noise the offsets start from (nerfstudio Bad-RFs: 1e-5).
   double initial_noise = 1e-5;
+  // Keep the middle of every trajectory at the given pose (the offsets' weighted middle is
+  // subtracted after every optimizer step). The sharp estimate is then rendered where the view's
+  // pose says, as test views are, and the field cannot drift away from the test poses through the
+  // shared gauge of all start/end offsets (measured: free offsets with a 4x larger rate fell to
+  // 9 dB on the probe view before recovering). false = BAD-NeRF's free start and end poses, which
+  // also refine inaccurate poses.
+  bool anchor_middle = true;
   void Check() const;
   int NumControlPoses() const { return model == "cubic" ? 4 : 2; }
   // The virtual camera whose render is the sharp estimate (BAD-NeRF: n // 2).
@@ -57,6 +64,10 @@ class CameraTrajectories {
   at::Tensor Times() const;
   // Offsets of the virtual cameras of the given views (int64 [P]): [P, n, 4] and [P, n, 3].
   void VirtualOffsets(const at::Tensor& views, at::Tensor* rotation, at::Tensor* translation) const;
+  // Subtracts from every view's control offsets their weighted middle (linear: (1/2, 1/2); cubic:
+  // the B-spline weights at u = 1/2, (1, 23, 23, 1)/48): exact for translations and for the
+  // linear model's rotations, first order for the cubic model's rotations. No gradient.
+  void AnchorMiddle();
   // Offset of one virtual camera k for one view, as a 4x4 camera_from_virtual (double, no grad).
   at::Tensor VirtualOffsetMatrix(int view, int k) const;
 

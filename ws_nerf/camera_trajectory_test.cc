@@ -143,3 +143,30 @@ TEST(Trajectory, OptionsAreChecked) {
 
 }  // namespace
 }  // namespace wsnerf
+
+namespace wsnerf {
+namespace {
+
+TEST(CameraTrajectory, AnchorMiddleKeepsTheMiddleVirtualCameraAtThePose) {
+  for (const char* model : {"linear", "cubic"}) {
+    TrajectoryOptions options;
+    options.model = model;
+    options.initial_noise = 0.05;
+    CameraTrajectories trajectories(3, options, 7);
+    const int mid = options.MiddleIndex();
+    EXPECT_GT((trajectories.VirtualOffsetMatrix(1, mid) - at::eye(4, at::kDouble)).abs().max()
+                  .item<double>(), 1e-3) << model;
+    trajectories.AnchorMiddle();
+    const at::Tensor middle = trajectories.VirtualOffsetMatrix(1, mid);
+    // Translation exactly, rotation exactly (linear) or to first order (cubic).
+    EXPECT_LT(middle.narrow(0, 0, 3).select(1, 3).abs().max().item<double>(), 1e-6) << model;
+    EXPECT_LT((middle - at::eye(4, at::kDouble)).abs().max().item<double>(),
+              std::string(model) == "linear" ? 1e-6 : 5e-3) << model;
+    // The blur itself (start vs end) is kept.
+    EXPECT_GT((trajectories.VirtualOffsetMatrix(1, 0) - trajectories.VirtualOffsetMatrix(1, 6))
+                  .abs().max().item<double>(), 1e-2) << model;
+  }
+}
+
+}  // namespace
+}  // namespace wsnerf

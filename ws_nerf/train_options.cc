@@ -89,6 +89,7 @@ Json TrainerOptionsToJson(const TrainerOptions& o) {
                     {"update_every", o.occupancy.update_every}};
   Json trajectory = {{"model", o.trajectory.model},
                      {"num_virtual_cameras", o.trajectory.num_virtual_cameras},
+                     {"anchor_middle", o.trajectory.anchor_middle},
                      {"initial_noise", o.trajectory.initial_noise}};
   return {{"iterations", o.iterations},
           {"sampler",
@@ -192,6 +193,7 @@ void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOpt
     JsonObjectReader x = r.Child("trajectory");
     x.Read("model", &o->trajectory.model);
     x.Read("num_virtual_cameras", &o->trajectory.num_virtual_cameras);
+    x.Read("anchor_middle", &o->trajectory.anchor_middle);
     x.Read("initial_noise", &o->trajectory.initial_noise);
     x.Finish();
   }

@@ -147,6 +147,7 @@ Trainer::Trainer(const Scene& scene, const TrainerOptions& options, uint64_t see
   if (options_.blur_model) {
     trajectories_ = std::make_unique<CameraTrajectories>(
         static_cast<int>(train_views_.size()), options_.trajectory, seed_ ^ 0x7472616aULL);
+    if (options_.trajectory.anchor_middle) trajectories_->AnchorMiddle();
   }
 
   std::vector<torch::optim::OptimizerParamGroup> groups;
@@ -266,6 +267,7 @@ double Trainer::Step() {
   optimizer_->zero_grad();
   loss.backward();
   optimizer_->step();
+  if (trajectories_ && options_.trajectory.anchor_middle) trajectories_->AnchorMiddle();
   ++step_;
   if (step_ % options_.param_check_every == 0) CheckParametersFinite("after the optimizer step");
 
