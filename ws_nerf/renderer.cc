@@ -58,6 +58,11 @@ RenderOutput Render(RadianceField& field, const Rays& rays, const RenderOptions&
   const at::Tensor origins = rays.origins.to(at::kFloat);
   const at::Tensor directions = rays.directions.to(at::kFloat);
   const int64_t num_rays = origins.size(0);
+  WSNERF_CHECK(!options.random_background ||
+                   (options.rays_per_background >= 1 &&
+                    num_rays % options.rays_per_background == 0),
+               "render: ", num_rays, " rays do not split into background groups of ",
+               options.rays_per_background);
   MarchOptions march;
   march.near = options.near;
   march.far = options.far;
@@ -92,7 +97,9 @@ RenderOutput Render(RadianceField& field, const Rays& rays, const RenderOptions&
   RenderOutput out;
   at::Tensor background =
       options.random_background
-          ? at::rand({num_rays, 3}, at::kFloat).to(origins.device())
+          ? at::rand({num_rays / options.rays_per_background, 3}, at::kFloat)
+                .repeat_interleave(options.rays_per_background, 0)
+                .to(origins.device())
           : at::tensor({options.background[0], options.background[1], options.background[2]},
                        at::kDouble)
                 .to(origins.device(), at::kFloat);

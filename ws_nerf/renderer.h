@@ -35,6 +35,10 @@ struct RenderOptions {
   // colour can be explained by transparency and the geometry turns opaque early; that is also
   // what lets early stopping prune samples behind the surfaces.
   bool random_background = false;
+  // Consecutive groups of this many rays share one random background colour. The trainer sets it
+  // to the number of virtual cameras: averaged over n independent colours the background would
+  // lose n-fold variance, and with it most of the pressure towards opaque geometry.
+  int rays_per_background = 1;
 
   void Check() const;
 };

@@ -223,6 +223,12 @@ TEST(Renderer, RandomBackgroundShowsThroughEmptySpaceOnly) {
   RenderOutput b = RenderNoGrad(field, rays, options);
   EXPECT_GT((a.rgb - b.rgb).abs().max().item<double>(), 0.1);
   EXPECT_GE(a.rgb.min().item<double>(), 0.0);
+  options.rays_per_background = 4;  // 16 rays: 4 groups of one colour each
+  RenderOutput grouped = RenderNoGrad(field, rays, options);
+  const at::Tensor groups = grouped.rgb.view({4, 4, 3});
+  EXPECT_LT((groups - groups.select(1, 0).unsqueeze(1)).abs().max().item<double>(), 1e-6);
+  EXPECT_GT((groups.select(1, 0) - groups.select(1, 0)[0]).abs().max().item<double>(), 0.05);
+  options.rays_per_background = 1;
   EXPECT_LE(a.rgb.max().item<double>(), 1.0);
   options.random_background = false;
   options.background = {0.25, 0.5, 0.75};

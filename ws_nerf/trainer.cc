@@ -231,9 +231,11 @@ double Trainer::Step() {
   }
   PatchBatch batch = sampler_->Sample();
   Rays rays = MakeBatchRays(batch, cameras_, trajectories_.get());
-  RenderOutput out = Render(*field_, rays, options_.render,
-                            options_.use_occupancy ? occupancy_.get() : nullptr);
   const int n = trajectories_ ? options_.trajectory.num_virtual_cameras : 1;
+  RenderOptions render = options_.render;
+  render.rays_per_background = n;  // the n virtual-camera rays of a pixel are consecutive
+  RenderOutput out = Render(*field_, rays, render,
+                            options_.use_occupancy ? occupancy_.get() : nullptr);
   const int mid = trajectories_ ? options_.trajectory.MiddleIndex() : 0;
   const int64_t p = batch.NumPatches(), s = batch.patch_size;
   PatchRenders renders;
