@@ -2,7 +2,6 @@
 
 #include <ATen/Parallel.h>
 #include <dlfcn.h>
-#include <link.h>
 #ifdef __GLIBC__
 #include <malloc.h>
 #endif
@@ -25,9 +24,6 @@
 #endif
 
 namespace wsnerf {
-namespace {
-
-}  // namespace
 
 std::string ProjectVersion() { return WSNERF_VERSION; }
 std::string GitCommit() { return WSNERF_GIT_COMMIT; }

@@ -35,7 +35,7 @@ Json TrainPreset(const std::string& name) {
       "render": {"max_samples_per_ray": 48, "stratified": true, "random_background": true},
       "occupancy": {"resolution": 64, "warmup_steps": 64, "update_every": 16},
       "trajectory": {"num_virtual_cameras": 5},
-      "lr_mlp_init": 1e-2, "lr_mlp_final": 1e-3,
+      "lr_mlp_init": 1e-2, "lr_mlp_final": 3e-3, "lr_grid_final": 3e-3,
       "checkpoint_every": 200, "log_every": 10, "probe_every": 100
     })");
   }
