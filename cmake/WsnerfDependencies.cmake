@@ -19,6 +19,10 @@ find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(Threads REQUIRED)
+# at::parallel_for is a header template: without -fopenmp in *our* compile it silently runs
+# the whole range on the calling thread (ATen's INTRA_OP_PARALLEL is keyed on _OPENMP), so every
+# fused kernel was single-threaded. Debian's libtorch uses libgomp; so do we.
+find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 # Debian's OpenImageIOConfig.cmake references the command-line tools of openimageio-tools and
@@ -34,7 +38,7 @@ endif()
 # libtorch's exported flags carry -D_GLIBCXX_USE_CXX11_ABI; its include dirs are marked SYSTEM
 # below so that -Wall -Wextra applies to our code only.
 add_library(wsnerf_torch INTERFACE)
-target_link_libraries(wsnerf_torch INTERFACE ${TORCH_LIBRARIES})
+target_link_libraries(wsnerf_torch INTERFACE ${TORCH_LIBRARIES} OpenMP::OpenMP_CXX)
 target_include_directories(wsnerf_torch SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
 if(TORCH_CXX_FLAGS)
   separate_arguments(_torch_flags UNIX_COMMAND "${TORCH_CXX_FLAGS}")

@@ -6,6 +6,9 @@
 
 #include "core/error.h"
 
+#include <mutex>
+#include <set>
+#include <thread>
 #include <vector>
 
 namespace wsnerf {
@@ -140,6 +143,22 @@ TEST(HashEncoding, DeterministicForFixedThreadCount) {
   EXPECT_TRUE(at::equal(results[0], results[2]));
   EXPECT_TRUE(at::equal(results[1], results[3]));
   EXPECT_EQ(at::get_num_threads(), threads);
+}
+
+// at::parallel_for is an inline template that runs serially unless this code is compiled with
+// OpenMP (cmake/WsnerfDependencies.cmake); every fused kernel relies on it being parallel.
+TEST(HashEncoding, ParallelForUsesSeveralThreads) {
+  if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "one core";
+  const int saved = at::get_num_threads();
+  at::set_num_threads(2);
+  std::mutex mutex;
+  std::set<int> threads;
+  at::parallel_for(0, 1 << 16, 1, [&](int64_t, int64_t) {
+    std::lock_guard<std::mutex> lock(mutex);
+    threads.insert(at::get_thread_num());
+  });
+  at::set_num_threads(saved);
+  EXPECT_EQ(threads.size(), 2u) << at::get_parallel_info();
 }
 
 // The multi-threaded paths (points split for the forward, levels split with per-chunk

@@ -2,6 +2,7 @@
 // compositing (forward + backward), the field query, and a full render step. Each benchmark
 // prints one JSON line; the speedups are printed after both sides ran.
 
+#include "core/environment.h"
 #include "ws_nerf/compositing.h"
 #include "ws_nerf/field.h"
 #include "ws_nerf/hash_encoding.h"
@@ -207,10 +208,10 @@ void PrintSpeedup(const std::string& what, double bar) {
 }  // namespace wsnerf
 
 int main(int argc, char** argv) {
-  // All cores unless OMP_NUM_THREADS says otherwise (the default OpenMP pool may start with 1).
-  if (std::getenv("OMP_NUM_THREADS") == nullptr) {
-    at::set_num_threads(int(std::max(1u, std::thread::hardware_concurrency())));
-  }
+  // The process settings of `wsnerf` itself (quiet thread pools, all cores, no mmap churn), so
+  // that both sides of each comparison run as they would in training.
+  wsnerf::ReexecWithQuietThreadPools(argv);
+  wsnerf::ConfigureProcess();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   wsnerf::JsonReporter reporter;
