@@ -34,6 +34,17 @@ TEST(WsnerfCliTest, VersionReportsLibrariesAndBlas) {
   EXPECT_NE(json.output.find("\"blas\""), std::string::npos);
 }
 
+// results.json records this commit: it must be the checkout's HEAD at build time, not the one
+// CMake was configured at.
+TEST(WsnerfCliTest, VersionNamesTheCheckedOutCommit) {
+  Result head = wsnerf::testing::RunCommand(std::string("git -C '") + WSNERF_SOURCE_DIR +
+                                            "' rev-parse --short=12 HEAD");
+  if (head.exit_code != 0) GTEST_SKIP() << "not a git checkout";
+  const std::string commit = head.output.substr(0, 12);
+  Result r = RunWsnerf("version");
+  EXPECT_NE(r.output.find("(git " + commit), std::string::npos) << commit << "\n" << r.output;
+}
+
 TEST(WsnerfCliTest, MatrixProductsRunOnOpenBlasNotAtlas) {
   // Ceres' exported link line once made libtorch's sgemm_ bind to single-threaded ATLAS.
   if (!std::filesystem::exists("/usr/lib/x86_64-linux-gnu/openblas-pthread/libblas.so.3")) {

@@ -7,16 +7,19 @@ wsnerf_library(wsnerf_core
   PRIVATE_DEPS
     PkgConfig::OIIO PkgConfig::MATIO OpenSSL::Crypto Threads::Threads ${CMAKE_DL_LIBS})
 
-# The git commit is resolved at configure time; "unknown" outside a checkout.
-execute_process(COMMAND git rev-parse --short=12 HEAD
-                WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE WSNERF_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE
-                ERROR_QUIET)
-if(NOT WSNERF_GIT_COMMIT)
-  set(WSNERF_GIT_COMMIT unknown)
-endif()
+# The git commit is resolved at every build (not at configure time, which goes stale).
+set(_git_commit_source ${CMAKE_BINARY_DIR}/generated/git_commit.cc)
+add_custom_target(wsnerf_git_commit
+    COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUT=${_git_commit_source}
+            -P ${CMAKE_SOURCE_DIR}/cmake/WsnerfGitCommit.cmake
+    BYPRODUCTS ${_git_commit_source}
+    COMMENT "git commit of the build"
+    VERBATIM)
+target_sources(wsnerf_core PRIVATE ${_git_commit_source})
+set_source_files_properties(${_git_commit_source} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+add_dependencies(wsnerf_core wsnerf_git_commit)
 set_source_files_properties(environment.cc PROPERTIES COMPILE_DEFINITIONS
-    "WSNERF_VERSION=\"${PROJECT_VERSION}\";WSNERF_GIT_COMMIT=\"${WSNERF_GIT_COMMIT}\"")
+    "WSNERF_VERSION=\"${PROJECT_VERSION}\"")
 
 wsnerf_test(wsnerf_core_test
   SOURCES

@@ -19,14 +19,13 @@
 #ifndef WSNERF_VERSION
 #define WSNERF_VERSION "unknown"
 #endif
-#ifndef WSNERF_GIT_COMMIT
-#define WSNERF_GIT_COMMIT "unknown"
-#endif
 
 namespace wsnerf {
 
+const char* BuildGitCommit();  // generated at build time (cmake/WsnerfGitCommit.cmake)
+
 std::string ProjectVersion() { return WSNERF_VERSION; }
-std::string GitCommit() { return WSNERF_GIT_COMMIT; }
+std::string GitCommit() { return BuildGitCommit(); }
 std::string LibtorchVersion() { return TORCH_VERSION; }
 
 std::string BlasLibrary() {

@@ -8,7 +8,7 @@
 namespace wsnerf {
 
 std::string ProjectVersion();
-std::string GitCommit();           // from the build, "unknown" outside a git checkout
+std::string GitCommit();  // at build time; "-dirty" when tracked files differ, "unknown" outside git
 std::string LibtorchVersion();
 std::string BlasLibrary();         // resolved libblas.so.3 path, e.g. ".../openblas-pthread/..."
 int NumThreads();

@@ -27,3 +27,7 @@ wsnerf_test(wsnerf_methods_quality_test
   DEPS wsnerf_methods
   LABELS slow
   TIMEOUT 7200)
+if(TARGET wsnerf_methods_quality_test)
+  target_compile_definitions(wsnerf_methods_quality_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
+  add_dependencies(wsnerf_methods_quality_test wsnerf)
+endif()

@@ -3,7 +3,9 @@
 // sharp-oracle >= 22 dB. Scenes come from WSNERF_QUALITY_SCENES (a folder of scene folders, e.g.
 // OUT/motion/test of `wsnerf generate --preset quick`); without it the test is skipped.
 // Extra --set overrides for every run: WSNERF_QUALITY_SET="iterations=3000;...".
-// Prints a PSNR table with iterations and wall time per method.
+// Prints a PSNR table with iterations and wall time per method. Each run is the `wsnerf train`
+// program itself, so the timings are those of the product (its process settings: quiet thread
+// pools, all cores, freed memory kept), not of a test binary.
 
 #include <gtest/gtest.h>
 
@@ -13,7 +15,7 @@
 #include <sstream>
 
 #include "core/testing.h"
-#include "methods/run_method.h"
+#include "core/json_config.h"
 
 namespace wsnerf {
 namespace {
@@ -47,14 +49,13 @@ TEST(Quality, SharpOracleBeatsBadNerfBeatsNerfOnQuickMotionScenes) {
   for (const std::string& scene : scenes) {
     std::map<std::string, double> psnr;
     for (const char* method : {"nerf", "bad-nerf", "sharp-oracle"}) {
-      RunRequest request;
-      request.method = method;
-      request.scene_dir = scene;
-      request.out_dir = runs + "/" + fs::path(scene).filename().string() + "/" + method;
-      request.preset = "quick";
-      request.overrides = overrides;
-      RunOutcome outcome = RunMethod(request);
-      const Json& r = outcome.results;
+      const std::string out = runs + "/" + fs::path(scene).filename().string() + "/" + method;
+      std::string command = std::string(WSNERF_EXE) + " train --preset quick --method " + method +
+                            " --scene '" + scene + "' --out '" + out + "'";
+      for (const std::string& item : overrides) command += " --set '" + item + "'";
+      const wsnerf::testing::CommandResult run = wsnerf::testing::RunCommand(command);
+      ASSERT_EQ(run.exit_code, 0) << command << "\n" << run.output;
+      const Json r = ReadJsonFile(out + "/results.json");
       psnr[method] = r["mean"]["psnr"].get<double>();
       std::printf("| %s | %s | %.2f | %.4f | %d | %.0f | %.0f |\n",
                   fs::path(scene).filename().c_str(), method, psnr[method],

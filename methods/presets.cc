@@ -24,9 +24,12 @@ Json TrainPreset(const std::string& name) {
     })");
   }
   if (name == "quick") {
-    // Sized to the measured CPU trainer on 2 cores (~12k rays/s at 48 samples per ray): about
-    // 2 minutes for nerf and sharp-oracle and 9 for bad-nerf (5 virtual cameras) on a 192x128
-    // quick scene; see the README's status table.
+    // Sized to the measured CPU trainer on 2 cores (~12-15k rays/s at 48 samples per ray): about
+    // 2 minutes for nerf and sharp-oracle and 7 for bad-nerf (5 virtual cameras) on a 192x128
+    // quick scene; see the README's status table. The trajectory rate is 10x BAD-NeRF's (which is
+    // set for 200k steps): at 5e-4 the offsets reached RMS 0.0007 of the true blur's 0.023 in 600
+    // steps and bad-nerf gained 0.04 dB over nerf; at 5e-3 -> 1e-3 +0.77 dB, at 1e-2 -> 2e-3
+    // +0.69 dB (quick motion test scene).
     return Json::parse(R"({
       "iterations": 600,
       "sampler": {"patch_size": 16, "num_patches": 8},
@@ -36,6 +39,7 @@ Json TrainPreset(const std::string& name) {
       "occupancy": {"resolution": 64, "warmup_steps": 64, "update_every": 16},
       "trajectory": {"num_virtual_cameras": 5},
       "lr_mlp_init": 1e-2, "lr_mlp_final": 3e-3, "lr_grid_final": 3e-3,
+      "lr_pose_init": 5e-3, "lr_pose_final": 1e-3,
       "checkpoint_every": 200, "log_every": 10, "probe_every": 100
     })");
   }

@@ -26,6 +26,19 @@ void PruneOptions::Check() const {
   WSNERF_USER_CHECK(std::isfinite(alpha_threshold) && alpha_threshold >= 0 &&
                         alpha_threshold < 1,
                     "render.alpha_threshold must be in [0, 1), got ", alpha_threshold);
+  WSNERF_USER_CHECK(check_every >= 1, "render.prune_check_every must be >= 1, got ", check_every);
+  WSNERF_USER_CHECK(std::isfinite(min_saving) && min_saving >= 0 && min_saving <= 1,
+                    "render.prune_min_saving must be in [0, 1], got ", min_saving);
+}
+
+bool PruneSchedule::ShouldPrune(int64_t step) const {
+  if (!options_.Enabled()) return false;
+  return active_ || step % options_.check_every == 0;
+}
+
+void PruneSchedule::Record(int64_t step, int64_t marched, int64_t kept) {
+  if (step % options_.check_every != 0 || marched <= 0) return;
+  active_ = double(marched - kept) >= options_.min_saving * double(marched);
 }
 
 at::Tensor ContributingSamples(const at::Tensor& sigma_in, const at::Tensor& dt_in,

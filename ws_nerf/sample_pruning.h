@@ -16,8 +16,31 @@ namespace wsnerf {
 struct PruneOptions {
   double early_stop_eps = 1e-4;  // 0 = keep samples behind opaque surfaces
   double alpha_threshold = 0.0;  // 0 = keep transparent samples in front of the surface
+  // Training only (PruneSchedule): the density pass is re-tried every check_every steps and kept
+  // in between only while it removed at least min_saving of the marched samples.
+  int check_every = 16;
+  double min_saving = 0.1;
   bool Enabled() const { return early_stop_eps > 0 || alpha_threshold > 0; }
   void Check() const;
+};
+
+// Whether a training step runs the pruning pass. That pass costs a density-only forward (hash
+// encoding + density MLP, measured ~14% of a quick-preset step) and, while the field is still
+// semi-transparent, removes almost nothing (quick scenes, first 150 steps: 0 of 48 samples per
+// ray). So it runs at every check_every-th step, measures what it removed, and runs in between
+// only if that was at least min_saving. The state is one flag, stored in checkpoints.
+class PruneSchedule {
+ public:
+  explicit PruneSchedule(const PruneOptions& options) : options_(options) {}
+  bool ShouldPrune(int64_t step) const;
+  // After a step that pruned: samples marched and samples kept.
+  void Record(int64_t step, int64_t marched, int64_t kept);
+  bool active() const { return active_; }
+  void set_active(bool active) { active_ = active; }
+
+ private:
+  PruneOptions options_;
+  bool active_ = true;
 };
 
 // sigma, dt: [M] float32 (detached); ray_offsets int64 [R+1]. Returns bool [M]. Fused kernel

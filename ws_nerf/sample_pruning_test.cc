@@ -88,6 +88,26 @@ TEST(SamplePruning, EmptyRaysAndBadOptions) {
   EXPECT_EQ(none.ray_offsets.size(0), 4);
   EXPECT_THROW(PruneOptions({1.5, 0}).Check(), UserError);
   EXPECT_THROW(PruneOptions({0, -1}).Check(), UserError);
+  EXPECT_THROW(PruneOptions({1e-4, 0, 0}).Check(), UserError);
+  EXPECT_THROW(PruneOptions({1e-4, 0, 16, 1.5}).Check(), UserError);
+}
+
+TEST(SamplePruning, ScheduleSkipsThePassWhileItSavesLittle) {
+  PruneOptions options;
+  options.check_every = 4;
+  options.min_saving = 0.1;
+  PruneSchedule schedule(options);
+  EXPECT_TRUE(schedule.ShouldPrune(1));  // until the first check says otherwise
+  schedule.Record(1, 100, 99);           // not a check step: ignored
+  EXPECT_TRUE(schedule.ShouldPrune(2));
+  schedule.Record(4, 100, 95);           // removed 5% < 10%
+  EXPECT_FALSE(schedule.ShouldPrune(5));
+  EXPECT_FALSE(schedule.ShouldPrune(7));
+  EXPECT_TRUE(schedule.ShouldPrune(8));  // re-tried at every check step
+  schedule.Record(8, 100, 60);
+  EXPECT_TRUE(schedule.ShouldPrune(9));
+  EXPECT_TRUE(schedule.active());
+  EXPECT_FALSE(PruneSchedule(PruneOptions{0, 0}).ShouldPrune(0));  // pruning off
 }
 
 }  // namespace

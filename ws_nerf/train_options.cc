@@ -80,6 +80,8 @@ Json TrainerOptionsToJson(const TrainerOptions& o) {
                  {"use_occupancy", o.render.use_occupancy},
                  {"early_stop_eps", o.render.prune.early_stop_eps},
                  {"alpha_threshold", o.render.prune.alpha_threshold},
+                 {"prune_check_every", o.render.prune.check_every},
+                 {"prune_min_saving", o.render.prune.min_saving},
                  {"random_background", o.render.random_background},
                  {"background", ToJson(o.render.background)}};
   Json occupancy = {{"resolution", o.occupancy.resolution},
@@ -171,6 +173,8 @@ void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOpt
     x.Read("use_occupancy", &o->render.use_occupancy);
     x.Read("early_stop_eps", &o->render.prune.early_stop_eps);
     x.Read("alpha_threshold", &o->render.prune.alpha_threshold);
+    x.Read("prune_check_every", &o->render.prune.check_every);
+    x.Read("prune_min_saving", &o->render.prune.min_saving);
     x.Read("random_background", &o->render.random_background);
     ReadArray3(x, "background", &o->render.background);
     x.Finish();

@@ -87,7 +87,7 @@ void SceneBoxFromCameras(const Scene& scene, double near, double far,
 Trainer::Trainer(const Scene& scene, const TrainerOptions& options, uint64_t seed,
                  std::string run_dir, std::shared_ptr<TrainerHooks> hooks)
     : scene_(scene), options_(options), seed_(seed), run_dir_(std::move(run_dir)),
-      hooks_(std::move(hooks)) {
+      hooks_(std::move(hooks)), prune_schedule_(options.render.prune) {
   if (!hooks_) hooks_ = std::make_shared<TrainerHooks>();
   scene_.Check();
   train_views_ = scene_.TrainIndices();
@@ -234,8 +234,11 @@ double Trainer::Step() {
   const int n = trajectories_ ? options_.trajectory.num_virtual_cameras : 1;
   RenderOptions render = options_.render;
   render.rays_per_background = n;  // the n virtual-camera rays of a pixel are consecutive
+  const bool prune = prune_schedule_.ShouldPrune(step_);
+  if (!prune) render.prune = PruneOptions{0, 0};
   RenderOutput out = Render(*field_, rays, render,
                             options_.use_occupancy ? occupancy_.get() : nullptr);
+  if (prune) prune_schedule_.Record(step_, out.num_marched_samples, out.num_samples);
   const int mid = trajectories_ ? options_.trajectory.MiddleIndex() : 0;
   const int64_t p = batch.NumPatches(), s = batch.patch_size;
   PatchRenders renders;
@@ -336,6 +339,7 @@ void Trainer::SaveCheckpointTo(const std::string& path) {
   data.meta = {{"train_seconds", train_seconds_},
                {"rays_rendered", rays_rendered_},
                {"last_probe_psnr", last_probe_psnr_},
+               {"prune_active", prune_schedule_.active()},
                {"iterations", options_.iterations}};
   SaveCheckpoint(path, data, optimizer_.get());
   last_good_checkpoint_step_ = step_;
@@ -383,6 +387,7 @@ void Trainer::Restore(const std::string& path) {
   train_seconds_ = data.meta.value("train_seconds", 0.0);
   rays_rendered_ = data.meta.value("rays_rendered", int64_t{0});
   last_probe_psnr_ = data.meta.value("last_probe_psnr", 0.0);
+  prune_schedule_.set_active(data.meta.value("prune_active", true));
   last_good_checkpoint_step_ = step_;
 }
 

@@ -137,6 +137,7 @@ class Trainer : public TrainerAccess {
   std::unique_ptr<TelemetryWriter> telemetry_;
   int probe_view_ = -1;   // scene view index with GT, or -1: slot 0 vs its target
   at::Tensor probe_gt_;   // sRGB HxWx3
+  PruneSchedule prune_schedule_;
   int64_t step_ = 0;
   int64_t rays_rendered_ = 0;
   double train_seconds_ = 0;
