@@ -38,6 +38,9 @@ int RunTrainCommand(int argc, char** argv) {
   app.add_option("--models", request.models_dir, "Folder with weight files (default: $WSNERF_MODELS)");
   app.add_flag("--overwrite", request.overwrite,
                "Discard a run directory that holds a different configuration");
+  app.add_flag("--supersede", request.supersede,
+               "Move a run of a different configuration into DIR/superseded/<hash>/ and train "
+               "afresh");
   AddThreadsOption(app, &threads);
   return ParseAndRun(app, argc, argv, [&] {
     ApplyThreads(threads);

@@ -11,7 +11,9 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <algorithm>
 #include <filesystem>
+#include <map>
 #include <sstream>
 
 #include "core/testing.h"
@@ -21,11 +23,20 @@ namespace wsnerf {
 namespace {
 namespace fs = std::filesystem;
 
+// ctest runs the test in build/methods: a relative WSNERF_QUALITY_SCENES is taken relative to
+// the source tree (where `wsnerf quick` writes runs/quick/data) when it is not found from there.
 std::vector<std::string> QualityScenes() {
   const char* env = std::getenv("WSNERF_QUALITY_SCENES");
   if (env == nullptr) return {};
+  fs::path root = env;
+  if (root.is_relative() && !fs::is_directory(root)) root = fs::path(WSNERF_SOURCE_DIR) / root;
+  if (!fs::is_directory(root)) {
+    ADD_FAILURE() << "WSNERF_QUALITY_SCENES=" << env << ": no such folder (also tried " << root
+                  << ")";
+    return {};
+  }
   std::vector<std::string> scenes;
-  for (const auto& entry : fs::directory_iterator(env)) {
+  for (const auto& entry : fs::directory_iterator(root)) {
     if (entry.is_directory()) scenes.push_back(entry.path().string());
   }
   std::sort(scenes.begin(), scenes.end());

@@ -153,12 +153,30 @@ RunOutcome RunMethod(const RunRequest& request) {
     } catch (const std::exception&) {
     }
     if (existing != hash) {
-      WSNERF_USER_CHECK(request.overwrite, dir, ": holds a run with a different config (hash ",
-                        existing.substr(0, 12), " vs ", hash.substr(0, 12),
-                        "); choose another --out or pass --overwrite to discard it");
+      WSNERF_USER_CHECK(request.overwrite || request.supersede, dir,
+                        ": holds a run with a different config (hash ", existing.substr(0, 12),
+                        " vs ", hash.substr(0, 12), "); choose another --out, pass --supersede "
+                        "to move it into superseded/ or --overwrite to discard it");
+      fs::path keep;
+      if (!request.overwrite) {
+        const std::string name = existing.empty() ? std::string("unknown") : existing.substr(0, 12);
+        keep = fs::path(dir) / kSupersededFolder / name;
+        for (int k = 2; fs::exists(keep); ++k) {
+          keep = fs::path(dir) / kSupersededFolder / (name + "-" + std::to_string(k));
+        }
+        fs::create_directories(keep);
+        LogInfo("{}: holds a run of another config (hash {}); moved to {}", dir, name,
+                keep.string());
+      }
       for (const char* name : {"checkpoints", "renders", "telemetry.jsonl", "results.json",
                                "log.txt", "config.json"}) {
-        fs::remove_all(fs::path(dir) / name);
+        const fs::path path = fs::path(dir) / name;
+        if (!fs::exists(path)) continue;
+        if (keep.empty()) {
+          fs::remove_all(path);
+        } else {
+          fs::rename(path, keep / name);  // same file system: atomic, nothing copied
+        }
       }
     }
   }

@@ -27,8 +27,14 @@ struct RunRequest {
   std::string protocol = "auto";
   int threads = 0;                     // recorded in the environment block
   bool overwrite = false;              // discard a run directory that holds another config
+  // Move a run of another config into DIR/superseded/<its hash>/ and start afresh (what the
+  // runner does: a changed matrix or preset retrains the cell and keeps the old run).
+  bool supersede = false;
   void Check() const;
 };
+
+// Folder of a run directory that keeps runs of earlier configs (never read as results).
+inline constexpr const char* kSupersededFolder = "superseded";
 
 // The resolved config.json content (without "config_hash"); reads only the scene's metadata.
 Json ResolveRunConfig(const RunRequest& request);

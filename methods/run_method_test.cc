@@ -143,11 +143,24 @@ TEST(RunMethod, WritesResultsLastAndSkipsDoneRuns) {
   RunOutcome redone = RunMethod(other);
   EXPECT_FALSE(redone.skipped);
   EXPECT_EQ(redone.results["training"]["iterations"], 4);
+  // --supersede (what the runner passes): the run of another config moves into
+  // superseded/<its hash>/ with its checkpoint, and the new one is trained.
+  RunRequest third = request;
+  third.overrides.push_back("iterations=3");
+  third.supersede = true;
+  RunOutcome replaced = RunMethod(third);
+  EXPECT_EQ(replaced.results["training"]["iterations"], 3);
+  const std::string kept =
+      out + "/superseded/" + redone.results["config_hash"].get<std::string>().substr(0, 12);
+  ASSERT_TRUE(fs::exists(kept + "/results.json"));
+  EXPECT_EQ(ReadJsonFile(kept + "/results.json")["training"]["iterations"], 4);
+  EXPECT_TRUE(fs::exists(CheckpointPath(kept)));
+  EXPECT_TRUE(RunIsDone(out, replaced.results["config_hash"]));
   // A results.json with a wrong hash does not count as done.
   Json tampered = ReadJsonFile(out + "/results.json");
   tampered["config_hash"] = "0";
   WriteJsonFile(out + "/results.json", tampered);
-  EXPECT_FALSE(RunIsDone(out, redone.results["config_hash"]));
+  EXPECT_FALSE(RunIsDone(out, replaced.results["config_hash"]));
 
   // wsnerf render: the train split renders sharp estimates of the training views.
   std::vector<std::string> written = RenderRun(out, "train", out + "/train_renders");

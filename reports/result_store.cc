@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "methods/run_method.h"
+
 namespace wsnerf {
 namespace fs = std::filesystem;
 
@@ -39,6 +41,11 @@ std::vector<RunRecord> CollectResults(const std::string& root) {
   for (auto it = fs::recursive_directory_iterator(root, ec); it != fs::recursive_directory_iterator();
        it.increment(ec)) {
     if (ec) break;
+    // Runs of earlier configs (methods/run_method.h) are kept, not reported.
+    if (it->is_directory() && it->path().filename() == kSupersededFolder) {
+      it.disable_recursion_pending();
+      continue;
+    }
     if (it->is_regular_file() && it->path().filename() == "results.json")
       paths.push_back(it->path().string());
   }

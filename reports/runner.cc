@@ -47,7 +47,10 @@ std::vector<std::string> TrainArguments(const MatrixSpec& spec, const Job& job,
                                    "--preset", spec.preset,
                                    "--seed", std::to_string(job.seed),
                                    "--dataset", job.dataset,
-                                   "--protocol", spec.protocol};
+                                   "--protocol", spec.protocol,
+                                   // a cell whose matrix or preset changed is trained again;
+                                   // the earlier run is kept in superseded/
+                                   "--supersede"};
   if (threads > 0) {
     args.push_back("--threads");
     args.push_back(std::to_string(threads));

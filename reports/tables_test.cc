@@ -67,8 +67,13 @@ TEST(TablesTest, ResultStoreValidatesFilesAndWritesAllFormats) {
   WriteJsonFile(dir + "/runs/a/results.json",
                 {{"method", "nerf"}, {"dataset", "motion"}, {"scene", "s"}, {"seed", 0},
                  {"protocol", "blurrf"}, {"mean", {{"psnr", 20.5}}}});
+  // A superseded run (earlier config of the same cell) is kept on disk but not reported.
+  WriteJsonFile(dir + "/runs/a/superseded/0123456789ab/results.json",
+                {{"method", "nerf"}, {"dataset", "motion"}, {"scene", "s"}, {"seed", 0},
+                 {"protocol", "blurrf"}, {"mean", {{"psnr", 10.0}}}});
   std::vector<RunRecord> records = CollectResults(dir + "/runs");
   ASSERT_EQ(records.size(), 1u);
+  EXPECT_EQ(records[0].mean["psnr"], 20.5);
   WriteTables(records, dir + "/tables", std::nullopt);
   for (const char* f : {"table1.md", "table1.tex", "table1.csv", "table2.md", "per_scene.md"})
     EXPECT_TRUE(std::filesystem::exists(dir + "/tables/" + f)) << f;
