@@ -12,10 +12,7 @@
 #include <benchmark/benchmark.h>
 #include <torch/csrc/autograd/autograd.h>
 
-#include <algorithm>
 #include <cstdio>
-#include <cstdlib>
-#include <thread>
 #include <map>
 #include <string>
 

@@ -36,6 +36,14 @@ bool PruneSchedule::ShouldPrune(int64_t step) const {
   return active_ || step % options_.check_every == 0;
 }
 
+PruneOptions PruneSchedule::OptionsAt(int64_t step) const {
+  if (ShouldPrune(step)) return options_;
+  PruneOptions off = options_;
+  off.early_stop_eps = 0;
+  off.alpha_threshold = 0;
+  return off;
+}
+
 void PruneSchedule::Record(int64_t step, int64_t marched, int64_t kept) {
   if (step % options_.check_every != 0 || marched <= 0) return;
   active_ = double(marched - kept) >= options_.min_saving * double(marched);

@@ -33,7 +33,9 @@ class PruneSchedule {
  public:
   explicit PruneSchedule(const PruneOptions& options) : options_(options) {}
   bool ShouldPrune(int64_t step) const;
-  // After a step that pruned: samples marched and samples kept.
+  // The pruning options for this step: the configured ones, or pruning off.
+  PruneOptions OptionsAt(int64_t step) const;
+  // After every step: samples marched and samples kept (only check steps are recorded).
   void Record(int64_t step, int64_t marched, int64_t kept);
   bool active() const { return active_; }
   void set_active(bool active) { active_ = active; }

@@ -103,6 +103,8 @@ TEST(SamplePruning, ScheduleSkipsThePassWhileItSavesLittle) {
   schedule.Record(4, 100, 95);           // removed 5% < 10%
   EXPECT_FALSE(schedule.ShouldPrune(5));
   EXPECT_FALSE(schedule.ShouldPrune(7));
+  EXPECT_FALSE(schedule.OptionsAt(7).Enabled());
+  EXPECT_EQ(schedule.OptionsAt(8).early_stop_eps, options.early_stop_eps);
   EXPECT_TRUE(schedule.ShouldPrune(8));  // re-tried at every check step
   schedule.Record(8, 100, 60);
   EXPECT_TRUE(schedule.ShouldPrune(9));

@@ -234,11 +234,10 @@ double Trainer::Step() {
   const int n = trajectories_ ? options_.trajectory.num_virtual_cameras : 1;
   RenderOptions render = options_.render;
   render.rays_per_background = n;  // the n virtual-camera rays of a pixel are consecutive
-  const bool prune = prune_schedule_.ShouldPrune(step_);
-  if (!prune) render.prune = PruneOptions{0, 0};
+  render.prune = prune_schedule_.OptionsAt(step_);
   RenderOutput out = Render(*field_, rays, render,
                             options_.use_occupancy ? occupancy_.get() : nullptr);
-  if (prune) prune_schedule_.Record(step_, out.num_marched_samples, out.num_samples);
+  prune_schedule_.Record(step_, out.num_marched_samples, out.num_samples);
   const int mid = trajectories_ ? options_.trajectory.MiddleIndex() : 0;
   const int64_t p = batch.NumPatches(), s = batch.patch_size;
   PatchRenders renders;
