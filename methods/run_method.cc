@@ -191,6 +191,7 @@ RunOutcome RunMethod(const RunRequest& request) {
   Scene scene = ReadScene(config.at("scene_dir").get<std::string>());
   method.check_scene(scene);
   TrainerOptions options = OptionsFromConfig(config, ConfigPath(dir));
+  ResolveAutoBounds(scene, &options);  // hooks see the final near/far and contraction
   MethodContext context;
   context.models_dir = ResolveModelsDir(request.models_dir);
   context.seed = request.seed;
@@ -284,7 +285,10 @@ RunOutcome RunMethod(const RunRequest& request) {
                          {"half_extent", used.field.contraction.half_extent}}}}},
       {"timings",
        {{"train_seconds", summary.train_seconds},
+        {"hook_seconds", summary.hook_seconds},
+        {"train_seconds_without_hooks", summary.train_seconds - summary.hook_seconds},
         {"rays_per_second", summary.rays_per_second},
+        {"rays_per_second_without_hooks", summary.rays_per_second_without_hooks},
         {"render_seconds", render_seconds},
         {"eval_seconds", eval_seconds},
         {"peak_memory_bytes", PeakMemoryBytes()}}},

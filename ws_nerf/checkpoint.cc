@@ -1,11 +1,13 @@
 #include "ws_nerf/checkpoint.h"
 
+#include <torch/nn/module.h>
 #include <torch/optim/optimizer.h>
 #include <torch/serialize/input-archive.h>
 #include <torch/serialize/output-archive.h>
 
 #include <cstring>
 #include <filesystem>
+#include <sstream>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -22,6 +24,53 @@ std::string TensorToString(const at::Tensor& t) {
   at::Tensor c = t.to(at::kByte).contiguous();
   return std::string(reinterpret_cast<const char*>(c.data_ptr<uint8_t>()),
                      static_cast<size_t>(c.numel()));
+}
+
+at::Tensor OptimizerToTensor(const torch::optim::Optimizer& optimizer) {
+  torch::serialize::OutputArchive archive;
+  optimizer.save(archive);
+  std::ostringstream out;
+  archive.save_to(out);
+  return StringToTensor(out.str());
+}
+
+void LoadOptimizerFromTensor(torch::optim::Optimizer* optimizer, const at::Tensor& bytes,
+                             const std::string& what) {
+  try {
+    std::istringstream in(TensorToString(bytes));
+    torch::serialize::InputArchive archive;
+    archive.load_from(in);
+    optimizer->load(archive);
+  } catch (const std::exception& e) {
+    throw UserError(what + ": optimizer state does not load (" + e.what() + ")");
+  }
+}
+
+void AppendModuleState(const torch::nn::Module& module, const std::string& prefix,
+                       std::map<std::string, at::Tensor>* state) {
+  for (const auto& item : module.named_parameters()) (*state)[prefix + item.key()] = item.value().detach();
+  for (const auto& item : module.named_buffers()) (*state)[prefix + item.key()] = item.value().detach();
+}
+
+void LoadModuleState(torch::nn::Module& module, const std::string& prefix,
+                     const std::map<std::string, at::Tensor>& state) {
+  at::NoGradGuard no_grad;
+  for (auto& item : module.named_parameters()) {
+    item.value().copy_(RequireState(state, prefix + item.key(), item.value().sizes()));
+  }
+  for (auto& item : module.named_buffers()) {
+    item.value().copy_(RequireState(state, prefix + item.key(), item.value().sizes()));
+  }
+}
+
+const at::Tensor& RequireState(const std::map<std::string, at::Tensor>& state,
+                               const std::string& key, at::IntArrayRef shape) {
+  auto it = state.find(key);
+  WSNERF_USER_CHECK(it != state.end(), "checkpoint hook state lacks '", key,
+                    "' (made with a different method or configuration?)");
+  WSNERF_USER_CHECK(shape.empty() || it->second.sizes() == shape, "checkpoint hook state '", key,
+                    "' has shape ", it->second.sizes(), " but the configuration needs ", shape);
+  return it->second;
 }
 
 void SaveCheckpoint(const std::string& path, const CheckpointData& data,

@@ -12,6 +12,9 @@
 
 #include "core/json_config.h"
 
+namespace torch::nn {
+class Module;
+}
 namespace torch::optim {
 class Optimizer;
 }
@@ -32,5 +35,22 @@ CheckpointData LoadCheckpoint(const std::string& path, torch::optim::Optimizer* 
 // Strings (generator states, JSON) as uint8 tensors.
 at::Tensor StringToTensor(const std::string& s);
 std::string TensorToString(const at::Tensor& t);
+
+// A hook's optimizer state (Adam moments, step counts) as one uint8 tensor, so that it travels
+// in TrainerHooks::State() and resumes exactly.
+at::Tensor OptimizerToTensor(const torch::optim::Optimizer& optimizer);
+void LoadOptimizerFromTensor(torch::optim::Optimizer* optimizer, const at::Tensor& bytes,
+                             const std::string& what);
+
+// Parameters and buffers of a module as prefix + name -> tensor, and back (every key must be
+// present with the module's shape; UserError naming the key otherwise).
+void AppendModuleState(const torch::nn::Module& module, const std::string& prefix,
+                       std::map<std::string, at::Tensor>* state);
+void LoadModuleState(torch::nn::Module& module, const std::string& prefix,
+                     const std::map<std::string, at::Tensor>& state);
+
+// state[key] when present with `shape` (empty shape: any); UserError naming the key otherwise.
+const at::Tensor& RequireState(const std::map<std::string, at::Tensor>& state,
+                               const std::string& key, at::IntArrayRef shape = {});
 
 }  // namespace wsnerf

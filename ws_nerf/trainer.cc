@@ -84,6 +84,14 @@ void SceneBoxFromCameras(const Scene& scene, double near, double far,
   }
 }
 
+void ResolveAutoBounds(const Scene& scene, TrainerOptions* options) {
+  if (!options->auto_bounds) return;
+  options->render.near = scene.near;
+  options->render.far = scene.far;
+  SceneBoxFromCameras(scene, scene.near, scene.far, &options->field.contraction.center,
+                      &options->field.contraction.half_extent);
+}
+
 Trainer::Trainer(const Scene& scene, const TrainerOptions& options, uint64_t seed,
                  std::string run_dir, std::shared_ptr<TrainerHooks> hooks)
     : scene_(scene), options_(options), seed_(seed), run_dir_(std::move(run_dir)),
@@ -92,12 +100,7 @@ Trainer::Trainer(const Scene& scene, const TrainerOptions& options, uint64_t see
   scene_.Check();
   train_views_ = scene_.TrainIndices();
   WSNERF_USER_CHECK(!train_views_.empty(), "scene ", scene_.root, ": no training views");
-  if (options_.auto_bounds) {
-    options_.render.near = scene_.near;
-    options_.render.far = scene_.far;
-    SceneBoxFromCameras(scene_, scene_.near, scene_.far, &options_.field.contraction.center,
-                        &options_.field.contraction.half_extent);
-  }
+  ResolveAutoBounds(scene_, &options_);
   options_.Check();
   WSNERF_USER_CHECK(options_.device == "cpu",
                     "trainer.device 'cuda' is not supported by this build's trainer yet");
@@ -173,6 +176,29 @@ int Trainer::SlotOfView(int view) const {
   for (size_t i = 0; i < train_views_.size(); ++i)
     if (train_views_[i] == view) return static_cast<int>(i);
   return -1;
+}
+
+void Trainer::ResetField(int generation) {
+  at::Generator gen = at::detail::getDefaultCPUGenerator();
+  at::Tensor saved;
+  {
+    std::lock_guard<std::mutex> lock(gen.mutex());
+    saved = gen.get_state();
+    gen.set_current_seed(seed_ ^ (0x72657365ULL + static_cast<uint64_t>(generation)));
+  }
+  std::vector<at::Tensor> old_params = field_->parameters();
+  field_ = std::make_shared<RadianceField>(options_.field);
+  {
+    std::lock_guard<std::mutex> lock(gen.mutex());
+    gen.set_state(saved);  // the training draws continue as if no reset had happened
+  }
+  // Drop the Adam moments of the old parameters and hand the new ones to their groups.
+  auto& state = optimizer_->state();
+  for (const at::Tensor& p : old_params) state.erase(c10::guts::to_string(p.unsafeGetTensorImpl()));
+  optimizer_->param_groups()[kGroupGrid].params() = field_->GridParameters();
+  optimizer_->param_groups()[kGroupMlp].params() = field_->MlpParameters();
+  occupancy_ = std::make_unique<OccupancyGrid>(options_.occupancy);
+  prune_schedule_ = PruneSchedule(options_.render.prune);
 }
 
 const at::Tensor& Trainer::TrainingTarget(int slot) const { return sampler_->Image(slot); }
@@ -262,10 +288,12 @@ double Trainer::Step() {
     terms["loss_reg"] = reg.item<double>();
     loss = loss + reg;
   }
+  const auto hook_start = Clock::now();
   for (const LossTerm& term : hooks_->ExtraLoss(batch, renders, step_, *this)) {
     terms[term.name] = term.value.item<double>();
     loss = loss + term.value;
   }
+  hook_seconds_ += std::chrono::duration<double>(Clock::now() - hook_start).count();
   const double loss_value = loss.item<double>();
   if (!std::isfinite(loss_value)) Diverged(fmt::format("the loss is {}", loss_value));
   optimizer_->zero_grad();
@@ -317,6 +345,16 @@ void Trainer::WriteTelemetry(double loss, const std::map<std::string, double>& e
   window_count_ = 0;
 }
 
+void Trainer::WriteEvent(const std::string& name, const std::map<std::string, double>& scalars) {
+  if (scalars.empty()) return;
+  Json record = {{"step", step_}, {"event", name}};
+  for (const auto& [k, v] : scalars) {
+    record[k] = v;
+    last_telemetry_[k] = v;
+  }
+  if (telemetry_) telemetry_->Write(record);
+}
+
 void Trainer::SaveCheckpointTo(const std::string& path) {
   CheckParametersFinite("before writing a checkpoint");
   CheckpointData data;
@@ -336,6 +374,7 @@ void Trainer::SaveCheckpointTo(const std::string& path) {
   }
   for (const auto& [k, v] : hooks_->State()) data.tensors["hooks." + k] = v;
   data.meta = {{"train_seconds", train_seconds_},
+               {"hook_seconds", hook_seconds_},
                {"rays_rendered", rays_rendered_},
                {"last_probe_psnr", last_probe_psnr_},
                {"prune_active", prune_schedule_.active()},
@@ -384,6 +423,7 @@ void Trainer::Restore(const std::string& path) {
   hooks_->LoadState(hook_state);
   step_ = data.step;
   train_seconds_ = data.meta.value("train_seconds", 0.0);
+  hook_seconds_ = data.meta.value("hook_seconds", 0.0);
   rays_rendered_ = data.meta.value("rays_rendered", int64_t{0});
   last_probe_psnr_ = data.meta.value("last_probe_psnr", 0.0);
   prune_schedule_.set_active(data.meta.value("prune_active", true));
@@ -450,7 +490,16 @@ TrainSummary Trainer::Train() {
     telemetry_ = std::make_unique<TelemetryWriter>(TelemetryPath(run_dir_),
                                                    summary.resumed_from >= 0 ? step_ : -1);
   }
-  hooks_->OnStart(*this);
+  using Clock = std::chrono::steady_clock;
+  auto timed_hook = [&](const auto& call) {
+    const auto start = Clock::now();
+    call();
+    const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    hook_seconds_ += seconds;
+    train_seconds_ += seconds;
+  };
+  timed_hook([&] { hooks_->OnStart(*this); });
+  const std::vector<TrainerHooks::Schedule> schedules = hooks_->Schedules();
   const bool probing = options_.probe_every > 0;
   summary.first_probe_psnr = std::numeric_limits<double>::quiet_NaN();
   if (probing && step_ == 0) {
@@ -469,10 +518,11 @@ TrainSummary Trainer::Train() {
     ++window_n;
     std::map<std::string, double> extra;
     bool force = false;
-    const int64_t every = hooks_->CallbackEvery();
-    if (every > 0 && step_ % every == 0) {
-      hooks_->OnStep(step_, *this);
-      force = true;
+    for (const TrainerHooks::Schedule& schedule : schedules) {
+      if (schedule.every <= 0 || step_ % schedule.every != 0) continue;
+      std::map<std::string, double> scalars;
+      timed_hook([&] { scalars = hooks_->OnSchedule(schedule.name, step_, *this); });
+      WriteEvent(schedule.name, scalars);
     }
     if (probing && (step_ % options_.probe_every == 0 || step_ == options_.iterations)) {
       last_probe_psnr_ = ProbePsnr();
@@ -498,14 +548,17 @@ TrainSummary Trainer::Train() {
       SaveCheckpointTo(CheckpointPath(run_dir_));
     }
   }
-  hooks_->OnFinish(*this);
+  timed_hook([&] { hooks_->OnFinish(*this); });
   if (persist) SaveCheckpointTo(CheckpointPath(run_dir_));
   progress.Finish(fmt::format("loss {} probe {} dB", Fixed(summary.last_loss, 5),
                               Fixed(last_probe_psnr_, 2)));
   summary.steps = step_;
   summary.train_seconds = train_seconds_;
+  summary.hook_seconds = hook_seconds_;
   summary.rays_rendered = rays_rendered_;
   summary.rays_per_second = rays_rendered_ / std::max(train_seconds_, 1e-9);
+  summary.rays_per_second_without_hooks =
+      rays_rendered_ / std::max(train_seconds_ - hook_seconds_, 1e-9);
   summary.last_probe_psnr = probing ? last_probe_psnr_ : std::numeric_limits<double>::quiet_NaN();
   telemetry_.reset();
   return summary;

@@ -42,8 +42,10 @@ struct TrainSummary {
   int64_t steps = 0;              // completed iterations at the end
   int64_t resumed_from = -1;      // step of the checkpoint resumed from, -1 = fresh start
   double train_seconds = 0;       // training loop time (all sessions of a resumed run)
+  double hook_seconds = 0;        // part of train_seconds spent inside the hooks' own code
   int64_t rays_rendered = 0;      // pixels x virtual cameras, all steps
   double rays_per_second = 0;     // rays_rendered / train_seconds
+  double rays_per_second_without_hooks = 0;  // rays_rendered / (train_seconds - hook_seconds)
   double first_loss = 0;          // mean loss over the first log window
   double last_loss = 0;           // mean loss over the last log window
   double first_probe_psnr = 0;    // probe PSNR before training (dB), NaN when no probe
@@ -63,6 +65,10 @@ Rays CameraRays(const Camera& camera, const Eigen::Matrix4d& world_from_camera,
 // and half extent per axis (margin 5%).
 void SceneBoxFromCameras(const Scene& scene, double near, double far,
                          std::array<double, 3>* center, std::array<double, 3>* half_extent);
+
+// Fixes near/far and the contraction box from the scene when options->auto_bounds is set (the
+// Trainer does this itself; methods call it first so that their hooks see the final values).
+void ResolveAutoBounds(const Scene& scene, TrainerOptions* options);
 
 class Trainer : public TrainerAccess {
  public:
@@ -86,9 +92,7 @@ class Trainer : public TrainerAccess {
   // Probe PSNR now (dB) against the probe's GT.
   double ProbePsnr();
 
-  const TrainerOptions& options() const { return options_; }
   const TrainingCameras& cameras() const { return cameras_; }
-  const CameraTrajectories* trajectories() const { return trajectories_.get(); }
   // Index in train_views() of a scene view, -1 when it is not a training view.
   int SlotOfView(int view) const;
   // The last recorded value of every telemetry scalar.
@@ -97,6 +101,7 @@ class Trainer : public TrainerAccess {
   double last_samples_per_ray() const { return last_samples_per_ray_; }
   double last_marched_per_ray() const { return last_marched_per_ray_; }
   double train_seconds() const { return train_seconds_; }
+  double hook_seconds() const { return hook_seconds_; }
 
   // TrainerAccess
   const Scene& scene() const override { return scene_; }
@@ -106,6 +111,9 @@ class Trainer : public TrainerAccess {
   uint64_t seed() const override { return seed_; }
   const std::string& run_dir() const override { return run_dir_; }
   RadianceField& field() override { return *field_; }
+  const TrainerOptions& options() const override { return options_; }
+  const CameraTrajectories* trajectories() const override { return trajectories_.get(); }
+  void ResetField(int generation) override;
   Image RenderTrainCrop(int slot, int x0 = 0, int y0 = 0, int w = 0, int h = 0) override;
   Image RenderViewCrop(int view, int x0 = 0, int y0 = 0, int w = 0, int h = 0) override;
   const at::Tensor& TrainingTarget(int slot) const override;
@@ -119,6 +127,8 @@ class Trainer : public TrainerAccess {
   RenderOptions EvalRenderOptions() const;
   Image RenderPixels(const Rays& rays, int w, int h);
   void WriteTelemetry(double loss, const std::map<std::string, double>& terms, bool force);
+  // One event line {"step", "event": name, scalars...} (a hook schedule's output).
+  void WriteEvent(const std::string& name, const std::map<std::string, double>& scalars);
 
   Scene scene_;
   TrainerOptions options_;
@@ -141,6 +151,7 @@ class Trainer : public TrainerAccess {
   int64_t step_ = 0;
   int64_t rays_rendered_ = 0;
   double train_seconds_ = 0;
+  double hook_seconds_ = 0;  // inside the hooks (ExtraLoss forward, schedules, start/finish)
   double last_step_rays_per_s_ = 0;
   double last_samples_per_ray_ = 0;   // with gradients, after pruning
   double last_marched_per_ray_ = 0;   // before pruning (density-only pass)

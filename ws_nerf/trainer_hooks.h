@@ -4,10 +4,14 @@
 // TrainerHooks subclass; the trainer core never changes for it. The hooks see:
 //   * every rendered patch batch, sharp and blurry, with the patch pixel coordinates and the
 //     training slots (ExtraLoss: return loss terms; they are added to the loss and logged);
-//   * a callback every CallbackEvery() iterations with access to renders of chosen views and
-//     crops and to the training targets (OnStep: the WS-NeRF controller step, the 2D executor
-//     refresh of D_j, which may replace the targets the sampler draws from);
+//   * named periodic callbacks (Schedules(): e.g. the WS-NeRF control step and the 2D executor
+//     refresh of D_j, each with its own period) with access to renders of chosen views and crops,
+//     the training targets, the trajectories and a reset of the field (DeepDeblurRF restarts);
+//     a callback neither forces a telemetry line nor resets the loss window: the scalars it
+//     returns are written as an event line {"step", "event": name, ...};
 //   * telemetry: their own scalars, merged into telemetry.jsonl lines;
+//   * timing: the trainer measures the time spent inside the hooks (results give train seconds
+//     with and without it, so rays/s stays honest for methods whose hooks run networks);
 //   * checkpoints: their state travels with the trainer's so that resuming continues exactly;
 //   * results.json: a record of what they used (weights and their sha256, "random-init").
 
@@ -25,7 +29,9 @@
 
 namespace wsnerf {
 
+class CameraTrajectories;
 class RadianceField;
+struct TrainerOptions;
 
 // What the trainer rendered for one patch batch; tensors carry gradients (except where noted).
 struct PatchRenders {
@@ -55,6 +61,13 @@ class TrainerAccess {
   virtual uint64_t seed() const = 0;
   virtual const std::string& run_dir() const = 0;
   virtual RadianceField& field() = 0;
+  // The resolved options (near/far and the contraction already fixed from the scene).
+  virtual const TrainerOptions& options() const = 0;
+  // The learned exposure trajectories (null without the blur model).
+  virtual const CameraTrajectories* trajectories() const = 0;
+  // Re-initialises the radiance field (parameters from a generator seeded by seed() and
+  // `generation`), its optimizer state and the occupancy grid; trajectories and targets stay.
+  virtual void ResetField(int generation) = 0;
   // Sharp estimate of a training slot (middle virtual camera; the given pose without blur
   // model) over the crop (x0, y0, w, h); w or h <= 0 means the full image. No gradient.
   virtual Image RenderTrainCrop(int slot, int x0 = 0, int y0 = 0, int w = 0, int h = 0) = 0;
@@ -80,10 +93,19 @@ class TrainerHooks {
                                           TrainerAccess& /*trainer*/) {
     return {};
   }
-  // OnStep runs after the optimizer step of iterations whose completed count is a multiple of
-  // CallbackEvery() (0 = never).
-  virtual int64_t CallbackEvery() const { return 0; }
-  virtual void OnStep(int64_t /*completed_steps*/, TrainerAccess& /*trainer*/) {}
+  // Periodic callbacks: OnSchedule(name, ...) runs after the optimizer step of every iteration
+  // whose completed count is a multiple of `every`, in the order listed. Its scalars are
+  // written as one telemetry event line; the loss window and the regular lines are untouched.
+  struct Schedule {
+    std::string name;
+    int64_t every = 0;  // 0 = never
+  };
+  virtual std::vector<Schedule> Schedules() const { return {}; }
+  virtual std::map<std::string, double> OnSchedule(const std::string& /*name*/,
+                                                   int64_t /*completed_steps*/,
+                                                   TrainerAccess& /*trainer*/) {
+    return {};
+  }
   // Scalars for the telemetry line of the current step (keys are prefixed by nothing: choose
   // distinct names).
   virtual std::map<std::string, double> Telemetry() const { return {}; }
@@ -91,7 +113,9 @@ class TrainerHooks {
   virtual void OnFinish(TrainerAccess& /*trainer*/) {}
   // Record for results.json (e.g. {"controller": WeightsRecord, "nafnet": ...}).
   virtual Json ResultsRecord() const { return Json::object(); }
-  // Checkpointed state.
+  // Checkpointed state, including the hooks' own networks and optimizers (see
+  // OptimizerToTensor in checkpoint.h). LoadState must validate keys and shapes (RequireState)
+  // and throw a UserError naming the key.
   virtual std::map<std::string, at::Tensor> State() const { return {}; }
   virtual void LoadState(const std::map<std::string, at::Tensor>& /*state*/) {}
 };
