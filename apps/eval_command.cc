@@ -1,5 +1,6 @@
 // wsnerf eval: evaluates a folder of renders against a folder of ground truth (paired by file
-// stem) under one protocol, prints a table and writes results.json.
+// stem) under one protocol (or a list of metrics, onnx:FILE included), prints a table and writes
+// results.json.
 
 #include <cstdio>
 
@@ -21,12 +22,19 @@ int RunEvalCommand(int argc, char** argv) {
                argv[0]);
   std::string pred_dir, gt_dir, protocol = "blurrf", out, models;
   std::string niqe_gray = "rgb2gray", arniqa_downscale = "bilinear";
+  std::vector<std::string> metrics;
   MetricResources resources;
   int threads = 0;
   app.add_option("--pred", pred_dir, "Folder of rendered images")->required();
   app.add_option("--gt", gt_dir, "Folder of ground-truth images (not needed for 'real')");
-  app.add_option("--protocol", protocol, "blurrf | nerfbaselines | real | all")
-      ->capture_default_str();
+  CLI::Option* protocol_option =
+      app.add_option("--protocol", protocol, "blurrf | nerfbaselines | real | all")
+          ->capture_default_str();
+  app.add_option("--metrics", metrics,
+                 "Comma-separated metrics instead of a protocol (registered names, or "
+                 "onnx:FILE for any no-reference ONNX model with its JSON beside it)")
+      ->delimiter(',')
+      ->excludes(protocol_option);
   app.add_option("--out", out, "Write results JSON here (atomically)");
   app.add_option("--models", models, "Folder with weight files (default: $WSNERF_MODELS)");
   app.add_option("--lpips-alex", resources.lpips_alex_path, "LPIPS alex safetensors file");
@@ -42,12 +50,13 @@ int RunEvalCommand(int argc, char** argv) {
   AddThreadsOption(app, &threads);
   return ParseAndRun(app, argc, argv, [&] {
     ApplyThreads(threads);
-    const Protocol& proto = FindProtocol(protocol);
+    const Protocol proto = metrics.empty() ? FindProtocol(protocol) : CustomProtocol(metrics);
     resources.models_dir = ResolveModelsDir(models);
     resources.niqe.gray = ParseNiqeGray(niqe_gray);
     resources.arniqa.downscale = ParseArniqaDownscale(arniqa_downscale);
     WSNERF_USER_CHECK(!proto.needs_reference || !gt_dir.empty(), "protocol '", proto.name,
-                      "' compares against ground truth: pass --gt DIR");
+                      "' compares against ground truth: pass --gt DIR (or choose no-reference "
+                      "metrics)");
 
     std::vector<ImagePair> pairs;
     if (gt_dir.empty()) {
@@ -55,7 +64,7 @@ int RunEvalCommand(int argc, char** argv) {
     } else {
       pairs = PairImagesByStem(pred_dir, gt_dir);
     }
-    const MetricEvaluator evaluator(proto.name, resources);
+    const MetricEvaluator evaluator(proto, resources);
     EvaluationSummary summary(evaluator);
     Progress progress("eval", static_cast<int64_t>(pairs.size()), "images", stderr);
     int64_t done = 0;

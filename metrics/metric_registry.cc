@@ -1,6 +1,9 @@
 #include "metrics/metric_registry.h"
 
+#include <filesystem>
+
 #include "core/error.h"
+#include "metrics/onnx_nriqa.h"
 
 namespace wsnerf {
 
@@ -44,11 +47,25 @@ const MetricInfo& FindMetric(const std::string& name) {
     if (m.name == name) return m;
     known += (known.empty() ? "" : ", ") + m.name;
   }
-  throw UserError("unknown metric '" + name + "' (known: " + known + ")");
+  throw UserError("unknown metric '" + name + "' (known: " + known + ", or onnx:FILE)");
+}
+
+MetricInfo DescribeMetric(const std::string& name) {
+  if (!IsOnnxMetricName(name)) return FindMetric(name);
+  const std::string path = OnnxMetricPath(name);
+  WSNERF_FILE_CHECK(std::filesystem::is_regular_file(path), path, "ONNX metric model not found");
+  const OnnxNriqaConfig config = ReadOnnxNriqaConfig(OnnxNriqaConfigPathFor(path));
+  return {name,
+          config.name,
+          MetricMode::kNoReference,
+          config.higher_is_better ? MetricDirection::kHigherIsBetter
+                                  : MetricDirection::kLowerIsBetter,
+          "generic ONNX NR-IQA model run by OpenCV dnn, conventions from " + config.path,
+          path};
 }
 
 bool HigherIsBetter(const std::string& metric) {
-  return FindMetric(metric).direction == MetricDirection::kHigherIsBetter;
+  return DescribeMetric(metric).direction == MetricDirection::kHigherIsBetter;
 }
 
 }  // namespace wsnerf

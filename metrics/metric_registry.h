@@ -1,6 +1,8 @@
 #pragma once
 // The metric registry: every metric the harness can compute, with its mode, direction,
-// convention and the weight file it needs (SPEC section 4).
+// convention and the weight file it needs (SPEC section 4). Besides the registered names, any
+// no-reference model given as an ONNX file is a metric named "onnx:FILE" (metrics/onnx_nriqa.h):
+// its entry is read from the JSON beside the file.
 
 #include <string>
 #include <vector>
@@ -22,6 +24,9 @@ struct MetricInfo {
 const std::vector<MetricInfo>& MetricRegistry();
 // Throws UserError listing the known names.
 const MetricInfo& FindMetric(const std::string& name);
+// A registered metric, or the entry of "onnx:FILE" (name and display from its JSON, mode
+// no-reference, its orientation, weight_file = FILE); FileError when that JSON is bad or missing.
+MetricInfo DescribeMetric(const std::string& name);
 bool HigherIsBetter(const std::string& metric);
 
 }  // namespace wsnerf

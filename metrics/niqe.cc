@@ -443,7 +443,10 @@ Eigen::MatrixXd NiqeFeatures(const Eigen::MatrixXd& gray, int block_size,
 }
 
 double NiqeFromGray(const Eigen::MatrixXd& gray, const NiqeModel& model, int block_size) {
-  const Eigen::MatrixXd feats = NiqeFeatures(gray, block_size);
+  return NiqeDistance(NiqeFeatures(gray, block_size), model);
+}
+
+double NiqeDistance(const Eigen::MatrixXd& feats, const NiqeModel& model) {
   Eigen::VectorXd mu;
   Eigen::MatrixXd cov;
   int64_t complete = 0;

@@ -60,6 +60,9 @@ Eigen::MatrixXd NiqeFeatures(const Eigen::MatrixXd& gray, int block_size,
 // non-finite values, or images whose features are all undefined (e.g. constant images).
 double Niqe(const at::Tensor& hwc, const NiqeModel& model, const NiqeOptions& options = {});
 double NiqeFromGray(const Eigen::MatrixXd& gray, const NiqeModel& model, int block_size = 96);
+// Distance of NIQE feature rows (blocks x 36, NaN rows allowed: the official nanmean/nancov) to
+// a pristine model; the rows may pool the blocks of several images (the WS-NeRF reward).
+double NiqeDistance(const Eigen::MatrixXd& features, const NiqeModel& model);
 
 // MATLAB imresize(im, scale) with the default bicubic kernel and antialiasing (scale < 1),
 // symmetric boundary handling, double precision. Exposed for tests.

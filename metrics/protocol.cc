@@ -1,5 +1,6 @@
 #include "metrics/protocol.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -10,6 +11,7 @@
 #include "core/weights.h"
 #include "metrics/lpips.h"
 #include "metrics/metric_registry.h"
+#include "metrics/onnx_nriqa.h"
 #include "metrics/psnr.h"
 #include "metrics/ssim.h"
 
@@ -41,6 +43,21 @@ const Protocol& FindProtocol(const std::string& name) {
   throw UserError("unknown protocol '" + name + "' (known: " + known + ")");
 }
 
+Protocol CustomProtocol(const std::vector<std::string>& metrics) {
+  WSNERF_USER_CHECK(!metrics.empty(), "custom metric list is empty");
+  Protocol p;
+  p.name = "custom";
+  p.description = "metrics chosen by name";
+  p.needs_reference = false;
+  for (const std::string& m : metrics) {
+    WSNERF_USER_CHECK(std::count(metrics.begin(), metrics.end(), m) == 1, "metric '", m,
+                      "' is listed twice");
+    if (DescribeMetric(m).mode == MetricMode::kFullReference) p.needs_reference = true;
+    p.metrics.push_back(m);
+  }
+  return p;
+}
+
 void MetricResources::Check() const {
   niqe.Check();
   arniqa.Check();
@@ -66,18 +83,27 @@ struct MetricEvaluator::Models {
   std::optional<Lpips> lpips_alex, lpips_vgg;
   std::optional<NiqeModel> niqe;
   std::optional<Arniqa> arniqa;
+  std::map<std::string, OnnxNriqa> onnx;  // by metric name "onnx:FILE"
   NiqeOptions niqe_options;
   Json weights = Json::object();
 };
 
 MetricEvaluator::MetricEvaluator(const std::string& protocol, const MetricResources& resources)
-    : protocol_(FindProtocol(protocol)), models_(std::make_unique<Models>()) {
+    : MetricEvaluator(FindProtocol(protocol), resources) {}
+
+MetricEvaluator::MetricEvaluator(const Protocol& protocol, const MetricResources& resources)
+    : protocol_(protocol), models_(std::make_unique<Models>()) {
   resources.Check();
   models_->niqe_options = resources.niqe;
   for (const std::string& metric : protocol_.metrics) {
-    const MetricInfo& info = FindMetric(metric);
+    const MetricInfo info = DescribeMetric(metric);
     Json& record = models_->weights[metric];
-    if (info.weight_file.empty()) {
+    if (IsOnnxMetricName(metric)) {
+      // Named explicitly: a missing file or config is an error, never "absent".
+      const OnnxNriqa& model =
+          models_->onnx.emplace(metric, OnnxNriqa::FromFile(OnnxMetricPath(metric))).first->second;
+      record = model.Record();
+    } else if (info.weight_file.empty()) {
       record = "none";
     } else if (metric == "lpips_alex" || metric == "lpips_vgg") {
       const bool alex = metric == "lpips_alex";
@@ -116,6 +142,7 @@ bool MetricEvaluator::IsAbsent(const std::string& metric) const {
   if (metric == "lpips_vgg") return !models_->lpips_vgg;
   if (metric == "niqe") return !models_->niqe;
   if (metric == "arniqa") return !models_->arniqa;
+  if (IsOnnxMetricName(metric)) return models_->onnx.count(metric) == 0;
   FindMetric(metric);
   return false;
 }
@@ -155,6 +182,8 @@ ImageMetrics MetricEvaluator::Evaluate(const Image& pred_in, const Image* gt_in)
       if (models_->niqe) v = Niqe(p, *models_->niqe, models_->niqe_options);
     } else if (metric == "arniqa") {
       if (models_->arniqa) v = models_->arniqa->Score(p);
+    } else if (IsOnnxMetricName(metric)) {
+      v = models_->onnx.at(metric).Score(p);
     } else {
       WSNERF_CHECK(false, "metric ", metric, " has no implementation");
     }

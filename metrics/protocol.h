@@ -4,6 +4,8 @@
 //                 (renders are compared as saved PNGs to GT PNGs). Default for Tables I/II.
 //   nerfbaselines psnr, ssim_gauss, lpips_alex, lpips_vgg.
 //   real          niqe, arniqa (no reference needed).
+// CustomProtocol(list) evaluates any list of metrics instead (`wsnerf eval --metrics a,b`), the
+// generic ONNX no-reference metric "onnx:FILE" included (metrics/onnx_nriqa.h).
 //
 // Typical use (one evaluator per run: it loads the weights once):
 //   MetricResources resources;  resources.models_dir = ResolveModelsDir(flag);
@@ -36,6 +38,9 @@ struct Protocol {
 
 const std::vector<Protocol>& Protocols();
 const Protocol& FindProtocol(const std::string& name);  // UserError listing the known ones
+// "custom": the given metrics in that order (registered names or onnx:FILE; each checked, no
+// duplicates), predictions not quantised, a reference needed when any metric is full-reference.
+Protocol CustomProtocol(const std::vector<std::string>& metrics);
 
 // Where the weights come from. Explicit paths win over files found in models_dir.
 struct MetricResources {
@@ -57,6 +62,7 @@ using ImageMetrics = std::map<std::string, std::optional<double>>;
 class MetricEvaluator {
  public:
   MetricEvaluator(const std::string& protocol, const MetricResources& resources);
+  MetricEvaluator(const Protocol& protocol, const MetricResources& resources);
   ~MetricEvaluator();
   MetricEvaluator(MetricEvaluator&&) noexcept;
 
@@ -65,7 +71,8 @@ class MetricEvaluator {
   // Throws UserError for mismatched sizes.
   ImageMetrics Evaluate(const Image& pred, const Image* gt) const;
   // Metric -> WeightsRecord-style JSON: {"file","sha256"} | "absent" | "none" (needs no weights);
-  // arniqa: {"onnx": record, "regressor": record, "dataset", "score_range", "downscale"}.
+  // arniqa: {"onnx": record, "regressor": record, "dataset", "score_range", "downscale"};
+  // onnx:FILE: OnnxNriqa::Record() (sha256 of the model and of its JSON).
   Json WeightsJson() const;
   bool IsAbsent(const std::string& metric) const;
 
