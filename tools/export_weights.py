@@ -8,24 +8,34 @@ never downloads anything. Every file lands in --out (use it as `wsnerf ... --mod
   lpips_vgg.safetensors    LPIPS v0.1 VGG16: trunk + lin layers       (pip: lpips, torchvision)
   arniqa_koniq.onnx        ARNIQA ResNet-50 encoder without fc, Identity nodes stripped
   arniqa_koniq.regressor.json  its KonIQ linear regressor and score range (torch, torchvision, onnx)
-  dinov2_vits14.safetensors    DINOv2 ViT-S/14 state_dict, torch-hub key names (torch.hub)
-  nafnet_<name>.safetensors    NAFNet state_dict from an official .pth (--nafnet NAME=PATH)
+  dinov2_vits14.safetensors    DINOv2 ViT-S/14 state_dict (--dinov2 [hub|hf|PATH]): torch-hub
+                               dinov2_vits14 (torch.hub) or HF facebook/dinov2-small (transformers)
+  nafnet_<name>.safetensors    NAFNet state_dict from an official .pth (--nafnet NAME=PATH); 3- or
+                               6-channel (DeepDeblurRF RF-guided) checkpoints
   niqe_modelparameters.mat     copy of the official NIQE model (--niqe-mat PATH), optional
 
 Key names (what the C++ loaders expect) are the state_dict names of the official modules:
   LPIPS:  net.sliceK.<i>.{weight,bias} (torchvision features index i), linK.model.1.weight,
           scaling_layer.{shift,scale}. The duplicate `lins.K.*` aliases are dropped.
-  DINOv2: torch-hub names (cls_token, pos_embed, patch_embed.proj.*, blocks.N.*, norm.*).
-  NAFNet: the names inside the official checkpoint's "params" dict (intro.*, encoders.*, ...).
+  DINOv2: kept as the source names them: torch-hub (cls_token, pos_embed, mask_token,
+          patch_embed.proj.*, blocks.N.*, norm.*; 175 tensors) or HF Dinov2Model
+          (embeddings.*, encoder.layer.N.*, layernorm.*; 223 tensors). wsnerf loads both.
+  NAFNet: the names inside the official checkpoint's "params" dict (intro.*, encoders.*, ...),
+          a "module." prefix stripped; the architecture read from the keys goes into the
+          file's metadata (img_channel, width, enc_blk_nums, middle_blk_num, dec_blk_nums).
 
 Usage:
   python3 tools/export_weights.py --out models --all
   python3 tools/export_weights.py --out models --lpips alex vgg --arniqa koniq10k
   python3 tools/export_weights.py --out models --nafnet gopro=NAFNet-GoPro-width64.pth
+  python3 tools/export_weights.py --out models --nafnet single=initial_deblurring.pth \
+      guided=4th_deblurring.pth                       # DeepDeblurRF N0 (3 ch) and Ng (6 ch)
+  python3 tools/export_weights.py --out models --dinov2 hf     # or: --dinov2 PATH.pth|.bin|dir
 """
 import argparse
 import json
 import os
+import re
 import shutil
 import struct
 import sys
@@ -166,25 +176,116 @@ def export_arniqa(dataset, out_dir, regressor_path=None, encoder_path=None):
     print("wrote", onnx_path, f"({removed} Identity nodes stripped) and", reg_path)
 
 
-def export_dinov2(out_dir):
+DINOV2_HUB_TENSORS = 175   # dinov2_vits14: cls, pos, mask, patch conv (2), 12 x 12 per block, norm (2)
+DINOV2_HF_TENSORS = 223    # the same with query/key/value split (+4 per block)
+NAFNET_CHANNELS = {"single": 3, "gopro": 3, "guided": 6}  # file names wsnerf looks for
+
+
+def strip_prefix(sd, prefix):
+    if sd and all(k.startswith(prefix) for k in sd):
+        return {k[len(prefix):]: v for k, v in sd.items()}
+    return sd
+
+
+def check_dinov2(sd, where):
+    """Checks a ViT-S/14 state_dict in either naming; returns "torch-hub" or "hf"."""
+    hub = "pos_embed" in sd or any(k.startswith("blocks.") for k in sd)
+    hf = any(k.startswith(("embeddings.", "encoder.layer.")) for k in sd)
+    if hub == hf:
+        sys.exit(f"{where}: not a DINOv2 state_dict (torch-hub or HF names), keys {sorted(sd)[:5]}")
+    pos = sd.get("pos_embed" if hub else "embeddings.position_embeddings")
+    if pos is None or tuple(pos.shape) != (1, 1370, 384):
+        sys.exit(f"{where}: expected a ViT-S/14 position embedding [1, 1370, 384], got "
+                 f"{None if pos is None else tuple(pos.shape)}")
+    if any(k.startswith("register_tokens") for k in sd):
+        sys.exit(f"{where}: a register variant (dinov2_vits14_reg); wsnerf builds dinov2_vits14")
+    want = DINOV2_HUB_TENSORS if hub else DINOV2_HF_TENSORS
+    mask = "mask_token" if hub else "embeddings.mask_token"
+    if len(sd) not in (want, want - 1) or (len(sd) == want - 1 and mask in sd):
+        sys.exit(f"{where}: {len(sd)} tensors, expected {want} ({'torch-hub' if hub else 'HF'} "
+                 f"names; mask_token may be absent)")
+    return "torch-hub" if hub else "hf"
+
+
+def export_dinov2(source, out_dir):
+    """source: "hub" (torch.hub dinov2_vits14), "hf" (transformers facebook/dinov2-small), or a
+    local file/folder: a hub .pth (dinov2_vits14_pretrain.pth), an HF pytorch_model.bin or
+    model.safetensors, or an HF model folder."""
     import torch
-    model = torch.hub.load("facebookresearch/dinov2", "dinov2_vits14").eval()
+    if source == "hub":
+        model = torch.hub.load("facebookresearch/dinov2", "dinov2_vits14").eval()
+        sd, origin = dict(model.state_dict()), "torch.hub facebookresearch/dinov2 dinov2_vits14"
+    elif source == "hf" or os.path.isdir(source):
+        from transformers import Dinov2Model
+        name = "facebook/dinov2-small" if source == "hf" else source
+        model = Dinov2Model.from_pretrained(name).eval()
+        sd, origin = dict(model.state_dict()), f"transformers Dinov2Model {name}"
+    elif source.endswith(".safetensors"):
+        from safetensors.torch import load_file
+        sd, origin = load_file(source), os.path.basename(source)
+    else:
+        ckpt = torch.load(source, map_location="cpu")
+        sd = ckpt.get("model", ckpt.get("state_dict", ckpt)) if isinstance(ckpt, dict) else ckpt
+        origin = os.path.basename(source)
+    sd = {k: v for k, v in sd.items() if hasattr(v, "shape")}
+    sd = strip_prefix(strip_prefix(sd, "module."), "dinov2.")  # DDP / Dinov2For* wrappers
+    names = check_dinov2(sd, source)
     path = os.path.join(out_dir, "dinov2_vits14.safetensors")
-    write_safetensors(path, dict(model.state_dict()), {"source": "torch.hub dinov2_vits14"})
-    print("wrote", path)
+    write_safetensors(path, {k: v.float() for k, v in sd.items()},
+                      {"source": origin, "key_names": names})
+    print("wrote", path, len(sd), "tensors,", names, "key names")
+
+
+def nafnet_architecture(sd, where):
+    """Reads img_channel, width and the block counts of a NAFNet state_dict from its keys."""
+    if "intro.weight" not in sd or "ending.weight" not in sd:
+        sys.exit(f"{where}: not a NAFNet state_dict (no intro.weight / ending.weight), keys "
+                 f"{sorted(sd)[:5]}")
+    width, img_channel = sd["intro.weight"].shape[:2]
+    if tuple(sd["ending.weight"].shape[:2]) != (3, width):
+        sys.exit(f"{where}: ending.weight has shape {tuple(sd['ending.weight'].shape)}, "
+                 f"expected [3, {width}, 3, 3]")
+
+    def count(prefix):
+        levels = {}
+        for k in sd:
+            m = re.match(re.escape(prefix) + r"\.(\d+)\.(\d+)\.", k)
+            if m:
+                levels.setdefault(int(m.group(1)), set()).add(int(m.group(2)))
+        return [len(levels[i]) for i in sorted(levels)]
+
+    middle = {int(m.group(1)) for k in sd for m in [re.match(r"middle_blks\.(\d+)\.", k)] if m}
+    return {"img_channel": int(img_channel), "width": int(width),
+            "enc_blk_nums": count("encoders"), "middle_blk_num": len(middle),
+            "dec_blk_nums": count("decoders")}
 
 
 def export_nafnet(spec, out_dir):
+    """NAME=PATH of an official NAFNet / DeepDeblurRF checkpoint (basicsr saves
+    {"params": state_dict}); the 6-channel RF-guided networks ([blurry, render] in) of
+    DeepDeblurRF have the same keys with intro.weight [64, 6, 3, 3]."""
     import torch
     name, _, pth = spec.partition("=")
     if not pth:
         sys.exit("--nafnet expects NAME=PATH, e.g. gopro=NAFNet-GoPro-width64.pth")
     ckpt = torch.load(pth, map_location="cpu")
-    sd = ckpt.get("params", ckpt.get("state_dict", ckpt)) if isinstance(ckpt, dict) else ckpt
+    if isinstance(ckpt, dict) and "params" in ckpt:
+        sd = ckpt["params"]  # basicsr load_network's default param_key
+    elif isinstance(ckpt, dict):
+        sd = ckpt.get("params_ema", ckpt.get("state_dict", ckpt))
+    else:
+        sd = ckpt
+    sd = strip_prefix({k: v for k, v in sd.items() if hasattr(v, "shape")}, "module.")
+    arch = nafnet_architecture(sd, pth)
+    want = NAFNET_CHANNELS.get(name)
+    if want is not None and arch["img_channel"] != want:
+        sys.exit(f"{pth}: {arch['img_channel']} input channels, but nafnet_{name} is loaded as a "
+                 f"{want}-channel network")
     path = os.path.join(out_dir, f"nafnet_{name}.safetensors")
-    write_safetensors(path, {k: v for k, v in sd.items() if hasattr(v, "shape")},
-                      {"source": os.path.basename(pth)})
-    print("wrote", path)
+    meta = {"source": os.path.basename(pth)}
+    meta.update({k: json.dumps(v) for k, v in arch.items()})
+    write_safetensors(path, {k: v.float() for k, v in sd.items()}, meta)
+    print("wrote", path, len(sd), "tensors,", arch)
 
 
 def main():
@@ -195,8 +296,11 @@ def main():
     ap.add_argument("--arniqa", nargs="*", default=[], help="regressor datasets, e.g. koniq10k")
     ap.add_argument("--arniqa-encoder", help="local ARNIQA.pth instead of downloading")
     ap.add_argument("--arniqa-regressor", help="local regressor_<dataset>.pth (one dataset)")
-    ap.add_argument("--dinov2", action="store_true")
-    ap.add_argument("--nafnet", nargs="*", default=[], help="NAME=PATH of official .pth files")
+    ap.add_argument("--dinov2", nargs="?", const="hub", metavar="SOURCE",
+                    help="hub (default: torch.hub dinov2_vits14), hf (facebook/dinov2-small) or a "
+                         "local .pth / .bin / .safetensors / HF folder")
+    ap.add_argument("--nafnet", nargs="*", default=[],
+                    help="NAME=PATH of official .pth files (single, guided, gopro, ...)")
     ap.add_argument("--niqe-mat", help="official modelparameters.mat to copy")
     ap.add_argument("--strip-identity", nargs=2, metavar=("SRC", "DST"),
                     help="only strip Identity nodes from an ONNX file")
@@ -212,7 +316,7 @@ def main():
     for ds in ar:
         export_arniqa(ds, args.out, args.arniqa_regressor, args.arniqa_encoder)
     if args.dinov2 or args.all:
-        export_dinov2(args.out)
+        export_dinov2(args.dinov2 or "hub", args.out)
     for spec in args.nafnet:
         export_nafnet(spec, args.out)
     if args.niqe_mat:
