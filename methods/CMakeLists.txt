@@ -4,9 +4,18 @@ if(NOT TARGET wsnerf_ws_nerf_testing OR NOT TARGET wsnerf_datasets OR NOT TARGET
   message(STATUS "methods: skipped until the ws_nerf trainer, datasets and metrics are built")
   return()
 endif()
+set(WSNERF_METHODS_SOURCES method_registry.cc presets.cc run_method.cc)
+if(TARGET wsnerf_controller)
+  list(APPEND WSNERF_METHODS_SOURCES guided_methods.cc)
+endif()
 wsnerf_library(wsnerf_methods
-  SOURCES method_registry.cc presets.cc run_method.cc
+  SOURCES ${WSNERF_METHODS_SOURCES}
   DEPS wsnerf_ws_nerf wsnerf_datasets wsnerf_metrics wsnerf_core)
+if(TARGET wsnerf_controller)
+  # deepdeblurrf and ws-nerf (+ ablations) join the registry with the controller library.
+  target_link_libraries(wsnerf_methods PUBLIC wsnerf_controller)
+  target_compile_definitions(wsnerf_methods PRIVATE WSNERF_HAVE_CONTROLLER)
+endif()
 
 wsnerf_test(wsnerf_methods_test
   SOURCES run_method_test.cc

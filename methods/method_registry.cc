@@ -1,6 +1,9 @@
 #include "methods/method_registry.h"
 
 #include "core/error.h"
+#ifdef WSNERF_HAVE_CONTROLLER
+#include "methods/guided_methods.h"
+#endif
 
 namespace wsnerf {
 namespace {
@@ -20,6 +23,23 @@ void RequireSharpTrainingGt(const Scene& scene) {
                     "'); it runs only on scenes with that ground truth (generated scenes, "
                     "Deblur-NeRF synthetic)");
 }
+
+#ifdef WSNERF_HAVE_CONTROLLER
+// WS-NeRF and its ablations: BAD-NeRF's blur formation (L_recon) plus the controller's guide.
+MethodInfo WsNerfMethod(const std::string& name, const std::string& variant,
+                        const std::string& summary) {
+  return {name, summary,
+          [](Json* trainer, Json* method_options) {
+            (*trainer)["blur_model"] = true;
+            (*trainer)["training_images"] = "blurry";
+            (*method_options)["executors"] = "";
+          },
+          NoSceneRequirement,
+          [variant](const Scene& scene, const TrainerOptions& options, const MethodContext& c) {
+            return MakeWsNerfHooks(variant, scene, options, c);
+          }};
+}
+#endif
 
 }  // namespace
 
@@ -46,6 +66,26 @@ const std::vector<MethodInfo>& Methods() {
          (*trainer)["training_images"] = "sharp";
        },
        RequireSharpTrainingGt, nullptr},
+#ifdef WSNERF_HAVE_CONTROLLER
+      {"deepdeblurrf",
+       "DeepDeblurRF: field trained on 2D estimates D with 0.8 L1 + 0.2 (1 - SSIM) only; D = N0(B), "
+       "refreshed by Ng([B, S]) between the 5 alternation cycles",
+       [](Json* trainer, Json* method_options) {
+         (*trainer)["blur_model"] = false;
+         (*trainer)["training_images"] = "blurry";
+         (*method_options)["executors"] = "";
+       },
+       NoSceneRequirement, MakeDeepDeblurRfHooks},
+      WsNerfMethod("ws-nerf", "full",
+                   "WS-NeRF: blur model + world-state controller (DINOv2 + physical observer, Mamba "
+                   "memory, gated fusion, MoE guide with texture mask, NR-IQA reward, damping)"),
+      WsNerfMethod("ws-nerf/no-world-state", "no-world-state",
+                   "WS-NeRF ablation: observation from the MSE between D and S only"),
+      WsNerfMethod("ws-nerf/no-mamba", "no-mamba",
+                   "WS-NeRF ablation: no temporal memory (h_t = O_t, H_t = tanh(W_o O_t))"),
+      WsNerfMethod("ws-nerf/no-fusion", "no-fusion",
+                   "WS-NeRF ablation: one expert, no mask (I_guide = D)"),
+#endif
   };
   return kMethods;
 }

@@ -1,0 +1,56 @@
+#include "methods/guided_methods.h"
+
+#include <filesystem>
+
+#include "core/error.h"
+#include "ws_nerf/deblur_training.h"
+#include "ws_nerf/deepdeblurrf_hooks.h"
+#include "ws_nerf/guide_targets.h"
+#include "ws_nerf/nafnet.h"
+#include "ws_nerf/ws_nerf_controller.h"
+
+namespace wsnerf {
+namespace {
+
+// N0 and Ng bound as the plain functions GuideTargets calls (whole images, no gradient).
+std::unique_ptr<GuideTargets> BindExecutors(const DeblurExecutors& executors) {
+  NafNet n0 = executors.n0, ng = executors.ng;
+  return std::make_unique<GuideTargets>(
+      [n0](const at::Tensor& blurry) { return RunNafNet(*n0, blurry); },
+      [ng](const at::Tensor& blurry, const at::Tensor& render) {
+        return RunNafNet(*ng, blurry, render);
+      });
+}
+
+}  // namespace
+
+std::string ExecutorsFolder(const MethodContext& context, const std::string& method) {
+  const std::string folder = context.method_options.value("executors", std::string());
+  WSNERF_USER_CHECK(!folder.empty(), "method '", method,
+                    "' needs the 2D executors N0 and Ng: train them with `wsnerf train-deblur "
+                    "--data DATA --out DIR` (DATA: a `wsnerf generate` folder with training "
+                    "scenes) and pass --set method_options.executors=DIR (`wsnerf quick` does this)");
+  WSNERF_USER_CHECK(std::filesystem::is_directory(folder), folder,
+                    ": method_options.executors is not a folder");
+  return folder;
+}
+
+std::shared_ptr<TrainerHooks> MakeDeepDeblurRfHooks(const Scene&, const TrainerOptions&,
+                                                    const MethodContext& context) {
+  const DeepDeblurRfOptions options =
+      ReadDeepDeblurRfOptions(context.method_options, "config.json: method_options");
+  DeblurExecutors executors = LoadDeblurExecutors(ExecutorsFolder(context, "deepdeblurrf"));
+  return std::make_shared<DeepDeblurRfHooks>(options, BindExecutors(executors), executors.record);
+}
+
+std::shared_ptr<TrainerHooks> MakeWsNerfHooks(const std::string& variant, const Scene&,
+                                              const TrainerOptions&, const MethodContext& context) {
+  Json method_options = context.method_options;
+  method_options["variant"] = variant;
+  const WsNerfOptions options = ReadWsNerfOptions(method_options, "config.json: method_options");
+  DeblurExecutors executors = LoadDeblurExecutors(ExecutorsFolder(context, "ws-nerf"));
+  return std::make_shared<WsNerfController>(options, BindExecutors(executors), executors.record,
+                                            context.models_dir, context.seed);
+}
+
+}  // namespace wsnerf

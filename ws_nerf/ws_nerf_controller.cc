@@ -1,0 +1,446 @@
+#include "ws_nerf/ws_nerf_controller.h"
+
+#include <torch/optim/adam.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include "core/error.h"
+#include "core/image.h"
+#include "core/image_io.h"
+#include "core/weights.h"
+#include "ws_nerf/checkpoint.h"
+#include "ws_nerf/dinov2.h"
+#include "ws_nerf/ssim_loss.h"
+
+namespace wsnerf {
+namespace {
+
+constexpr int kSemanticDim = 384 + 1;  // ViT-S/14 mean patch-token difference + CLS distance
+
+Json DampingOptionsToJson(const DampingOptions& o) {
+  return {{"beta", o.beta},
+          {"epsilon", o.epsilon},
+          {"variance_window", o.variance_window},
+          {"delta", o.delta},
+          {"warmup_fraction", o.warmup_fraction},
+          {"decay_rate", o.decay_rate},
+          {"recovery_rate", o.recovery_rate},
+          {"routing_rate", o.routing_rate}};
+}
+
+void ReadDampingOptions(JsonObjectReader r, DampingOptions* o) {
+  r.Read("beta", &o->beta);
+  r.Read("epsilon", &o->epsilon);
+  r.Read("variance_window", &o->variance_window);
+  r.Read("delta", &o->delta);
+  r.Read("warmup_fraction", &o->warmup_fraction);
+  r.Read("decay_rate", &o->decay_rate);
+  r.Read("recovery_rate", &o->recovery_rate);
+  r.Read("routing_rate", &o->routing_rate);
+  r.Finish();
+}
+
+}  // namespace
+
+std::string WsNerfVariantName(WsNerfVariant variant) {
+  switch (variant) {
+    case WsNerfVariant::kFull: return "full";
+    case WsNerfVariant::kNoWorldState: return "no-world-state";
+    case WsNerfVariant::kNoMamba: return "no-mamba";
+    case WsNerfVariant::kNoFusion: return "no-fusion";
+  }
+  return "full";
+}
+
+WsNerfVariant ParseWsNerfVariant(const std::string& name) {
+  for (WsNerfVariant v : {WsNerfVariant::kFull, WsNerfVariant::kNoWorldState,
+                          WsNerfVariant::kNoMamba, WsNerfVariant::kNoFusion}) {
+    if (WsNerfVariantName(v) == name) return v;
+  }
+  throw UserError("unknown ws-nerf variant '" + name +
+                  "'; known: full, no-world-state, no-mamba, no-fusion");
+}
+
+void WsNerfOptions::Check() const {
+  WSNERF_USER_CHECK(control_every >= 1, "ws-nerf control_every must be >= 1");
+  WSNERF_USER_CHECK(alpha >= 0, "ws-nerf alpha must be >= 0");
+  WSNERF_USER_CHECK(temperature > 0, "ws-nerf temperature must be > 0");
+  WSNERF_USER_CHECK(expert_sigma > 0, "ws-nerf expert_sigma must be > 0");
+  WSNERF_USER_CHECK(probe_crop >= 14 && probe_crop % 14 == 0,
+                    "ws-nerf probe_crop must be a positive multiple of 14 (DINOv2 patches), got ",
+                    probe_crop);
+  WSNERF_USER_CHECK(probe_crops >= 1, "ws-nerf probe_crops must be >= 1");
+  WSNERF_USER_CHECK(reward_views >= 1, "ws-nerf reward_views must be >= 1");
+  WSNERF_USER_CHECK(learning_rate > 0, "ws-nerf learning_rate must be > 0");
+  reward.Check();
+  update.Check();
+  damping.Check();
+  memory.Check();
+  cycles.Check();
+}
+
+Json WsNerfOptionsToJson(const WsNerfOptions& o) {
+  return {{"variant", WsNerfVariantName(o.variant)},
+          {"control_every", o.control_every},
+          {"alpha", o.alpha},
+          {"temperature", o.temperature},
+          {"expert_sigma", o.expert_sigma},
+          {"probe_crop", o.probe_crop},
+          {"probe_crops", o.probe_crops},
+          {"reward_views", o.reward_views},
+          {"learning_rate", o.learning_rate},
+          {"dinov2_weights", o.dinov2_weights},
+          {"reward", {{"scorer", o.reward.scorer},
+                      {"niqe_model", o.reward.niqe_model},
+                      {"niqe_block_size", o.reward.niqe_block_size}}},
+          {"update", {{"eta_up", o.update.eta_up},
+                      {"kappa", o.update.kappa},
+                      {"rho", o.update.rho},
+                      {"mask_weight", o.update.mask_weight}}},
+          {"damping", DampingOptionsToJson(o.damping)},
+          {"memory", {{"window", o.memory.window}, {"use_mamba", o.memory.use_mamba}}},
+          {"cycles", {{"cycles", o.cycles.cycles},
+                      {"cycle_weights", o.cycles.cycle_weights},
+                      {"restart_field", o.cycles.restart_field}}}};
+}
+
+WsNerfOptions ReadWsNerfOptions(const Json& method_options, const std::string& context) {
+  WsNerfOptions o;
+  JsonObjectReader r(method_options, context);
+  r.Skip("executors");
+  std::string variant = WsNerfVariantName(o.variant);
+  r.Read("variant", &variant);
+  o.variant = ParseWsNerfVariant(variant);
+  r.Read("control_every", &o.control_every);
+  r.Read("alpha", &o.alpha);
+  r.Read("temperature", &o.temperature);
+  r.Read("expert_sigma", &o.expert_sigma);
+  r.Read("probe_crop", &o.probe_crop);
+  r.Read("probe_crops", &o.probe_crops);
+  r.Read("reward_views", &o.reward_views);
+  r.Read("learning_rate", &o.learning_rate);
+  r.Read("dinov2_weights", &o.dinov2_weights);
+  {
+    JsonObjectReader q = r.Child("reward");
+    q.Read("scorer", &o.reward.scorer);
+    q.Read("niqe_model", &o.reward.niqe_model);
+    q.Read("niqe_block_size", &o.reward.niqe_block_size);
+    q.Finish();
+  }
+  {
+    JsonObjectReader u = r.Child("update");
+    u.Read("eta_up", &o.update.eta_up);
+    u.Read("kappa", &o.update.kappa);
+    u.Read("rho", &o.update.rho);
+    u.Read("mask_weight", &o.update.mask_weight);
+    u.Finish();
+  }
+  ReadDampingOptions(r.Child("damping"), &o.damping);
+  {
+    JsonObjectReader m = r.Child("memory");
+    m.Read("window", &o.memory.window);
+    m.Read("use_mamba", &o.memory.use_mamba);
+    m.Finish();
+  }
+  {
+    JsonObjectReader c = r.Child("cycles");
+    c.Read("cycles", &o.cycles.cycles);
+    c.Read("cycle_weights", &o.cycles.cycle_weights);
+    c.Read("restart_field", &o.cycles.restart_field);
+    c.Finish();
+  }
+  r.Finish();
+  // The ablations are defined by the variant (SPEC 6 "Ablations"), not by loose switches.
+  if (o.variant == WsNerfVariant::kNoMamba) o.memory.use_mamba = false;
+  o.Check();
+  return o;
+}
+
+ControllerNetwork::ControllerNetwork(const WsNerfOptions& options, int semantic_dim) {
+  physical = register_module("physical", std::make_shared<PhysicalStream>());
+  ObserverMlpOptions observer_options;
+  observer_options.in_dim = options.variant == WsNerfVariant::kNoWorldState
+                                ? 2
+                                : semantic_dim + physical->options().FeatureDim();
+  observer_options.out_dim = options.memory.dim;
+  observer = register_module("observer", std::make_shared<ObserverMlp>(observer_options));
+  memory = register_module("memory", TemporalMemory(options.memory));
+  ControllerHeadsOptions heads_options;
+  heads_options.dim = options.memory.dim;
+  heads_options.num_experts = options.variant == WsNerfVariant::kNoFusion ? 1 : 3;
+  heads_options.temperature = options.temperature;
+  heads = register_module("heads", std::make_shared<ControllerHeads>(heads_options));
+  mask = register_module("mask", std::make_shared<TextureMaskNet>());
+}
+
+WsNerfController::WsNerfController(const WsNerfOptions& options,
+                                   std::unique_ptr<GuideTargets> targets, Json executors_record,
+                                   const std::string& models_dir, uint64_t seed)
+    : options_(options), targets_(std::move(targets)),
+      executors_record_(std::move(executors_record)), seed_(seed), damping_(options.damping) {
+  options_.Check();
+  num_experts_ = options_.variant == WsNerfVariant::kNoFusion ? 1 : 3;
+  std::string dinov2 = options_.dinov2_weights;
+  if (dinov2.empty()) {
+    if (auto found = FindWeightFile(models_dir, "dinov2_vits14.safetensors")) dinov2 = *found;
+  }
+  if (options_.variant != WsNerfVariant::kNoWorldState) {
+    dinov2_ = std::make_unique<FrozenDinov2>(dinov2, seed_ ^ 0x64696e6fULL);
+  }
+  ProbeQualityOptions reward = options_.reward;
+  if (reward.models_dir.empty()) reward.models_dir = models_dir;
+  quality_ = std::make_unique<ProbeQuality>(reward);
+  // The controller's initialisation is seeded on its own so that it does not depend on what
+  // ran before (the trainer reseeds the global generator for the field afterwards).
+  at::manual_seed(static_cast<int64_t>(seed_ ^ 0x63746c72ULL));
+  network_ = std::make_shared<ControllerNetwork>(options_, kSemanticDim);
+  optimizer_ = std::make_unique<torch::optim::Adam>(
+      network_->parameters(), torch::optim::AdamOptions(options_.learning_rate));
+  routing_ = at::full({1, num_experts_}, 1.0 / num_experts_, at::kFloat);
+  routing_.select(1, kConservativeExpert).fill_(1.0);
+  routing_ = routing_ / routing_.sum();
+  previous_routing_ = routing_.clone();
+}
+
+WsNerfController::~WsNerfController() = default;
+
+void WsNerfController::ChooseProbes(TrainerAccess& trainer) {
+  const int slots = static_cast<int>(trainer.train_views().size());
+  const Camera& camera = trainer.scene().views[trainer.train_views()[0]].camera;
+  const int fit = 14 * (std::min(camera.width, camera.height) / 14);
+  WSNERF_USER_CHECK(fit >= 14, "ws-nerf: images of ", camera.width, "x", camera.height,
+                    " are smaller than one 14-pixel DINOv2 patch");
+  const int side = std::min(options_.probe_crop, fit);
+  std::mt19937_64 rng(seed_ ^ 0x70726f62ULL);
+  probes_.clear();
+  for (int k = 0; k < options_.probe_crops; ++k) {
+    Crop c;
+    c.slot = static_cast<int>(rng() % slots);
+    c.x0 = static_cast<int>(rng() % (camera.width - side + 1));
+    c.y0 = static_cast<int>(rng() % (camera.height - side + 1));
+    c.side = side;
+    probes_.push_back(c);
+  }
+  // Reward views: evenly spread fixed training views, scored whole (NIQE needs several blocks).
+  reward_slots_.clear();
+  const int n = std::min(options_.reward_views, slots);
+  for (int k = 0; k < n; ++k) reward_slots_.push_back(k * slots / n);
+}
+
+void WsNerfController::OnStart(TrainerAccess& trainer) {
+  boundaries_ = CycleBoundaries(options_.cycles, trainer.total_steps());
+  targets_->Initialize(trainer);
+  ChooseProbes(trainer);
+  if (control_steps_ == 0) last_control_ = ControlStep(trainer, trainer.step());
+}
+
+at::Tensor WsNerfController::Observe(const at::Tensor& d, const at::Tensor& s,
+                                     PhysicalFeatures* physical) {
+  *physical = network_->physical->Forward(d, s);
+  if (options_.variant == WsNerfVariant::kNoWorldState) {
+    return network_->observer->Forward(MseObservation(d, s));
+  }
+  const Dinov2Tokens tokens = dinov2_->Encode(at::cat({d, s}, 0));
+  at::Tensor semantic =
+      SemanticDelta(tokens.cls.slice(0, 0, 1), tokens.cls.slice(0, 1, 2),
+                    tokens.patches.slice(0, 0, 1), tokens.patches.slice(0, 1, 2));
+  return network_->observer->Forward(at::cat({semantic, physical->features}, 1));
+}
+
+double WsNerfController::ScoreRewardViews(TrainerAccess& trainer) const {
+  std::vector<at::Tensor> images;
+  for (int slot : reward_slots_) images.push_back(ToSrgb(trainer.RenderTrainCrop(slot)).data);
+  return quality_->Score(images);
+}
+
+std::map<std::string, double> WsNerfController::ControlStep(TrainerAccess& trainer, int64_t step) {
+  const Crop& crop = probes_[control_steps_ % probes_.size()];
+  const at::Tensor s =
+      ToNchw(ToSrgb(trainer.RenderTrainCrop(crop.slot, crop.x0, crop.y0, crop.side, crop.side)).data);
+  const at::Tensor d = ToNchw(targets_->Crop(crop.slot, crop.x0, crop.y0, crop.side, crop.side));
+
+  PhysicalFeatures physical;
+  const at::Tensor observation = Observe(d, s, &physical);
+  const at::Tensor h = network_->memory->Update(observation);
+  const at::Tensor w = network_->heads->Route(h);         // [1,K]
+  const at::Tensor c = network_->heads->Confidence(h);    // [1]
+  const at::Tensor offset = network_->heads->Offset(h);   // [1]
+
+  const double quality = ScoreRewardViews(trainer);
+  const double reward = has_previous_ ? quality - previous_quality_ : 0.0;
+  std::map<std::string, double> out;
+  if (has_previous_) {
+    // Pseudo-targets from the previous outputs and the reward they earned (SPEC 6).
+    const double c_star =
+        ConfidenceTarget(reward, previous_confidence_, options_.update.eta_up, options_.update.kappa);
+    const at::Tensor w_star = RoutingTarget(reward, previous_routing_, options_.update.rho,
+                                            options_.update.conservative_index);
+    const at::Tensor m_star = MaskTarget(physical.delta_grad);
+    const bool with_mask = options_.variant != WsNerfVariant::kNoFusion;
+    const at::Tensor m = with_mask ? network_->mask->Forward(d, s, offset) : m_star;
+    ControllerLossTerms terms =
+        ControllerLoss(c, at::full_like(c, c_star), w, w_star, m, m_star,
+                       with_mask ? options_.update.mask_weight : 0.0);
+    optimizer_->zero_grad();
+    terms.total.backward();
+    optimizer_->step();
+    out["ctrl_loss"] = terms.total.item<double>();
+    out["ctrl_loss_confidence"] = terms.confidence.item<double>();
+    out["ctrl_loss_routing"] = terms.routing.item<double>();
+    if (with_mask) {
+      out["ctrl_loss_mask"] = terms.mask.item<double>();
+      out["ctrl_mask_mean"] = m.mean().item<double>();
+    }
+    out["ctrl_confidence_target"] = c_star;
+  }
+  // The first control step has no reward yet (no previous Q): it must not seed the EMA.
+  if (has_previous_) damped_ = damping_.Update(reward, step, trainer.total_steps());
+  const double c_raw = c.item<double>();
+  confidence_ = damping_.Confidence(c_raw);
+  routing_ = damping_.Routing(w.detach()).to(at::kFloat).reshape({1, num_experts_});
+  offset_ = offset.item<double>();
+  previous_quality_ = quality;
+  previous_confidence_ = c_raw;
+  previous_routing_ = w.detach().clone();
+  has_previous_ = true;
+  ++control_steps_;
+
+  out["ctrl_quality"] = quality;
+  out["ctrl_reward"] = reward;
+  out["ctrl_reward_ema"] = damping_.rbar();
+  out["ctrl_reward_var"] = damping_.variance();
+  out["ctrl_damp"] = damped_ ? 1.0 : 0.0;
+  out["ctrl_confidence"] = confidence_;
+  out["ctrl_confidence_raw"] = c_raw;
+  out["ctrl_offset"] = offset_;
+  out["ctrl_obs_norm"] = observation.norm().item<double>();
+  out["ctrl_gate_mean"] = network_->memory->last_gate_mean();
+  out["ctrl_probe_crop"] = static_cast<double>(crop.slot);
+  for (int k = 0; k < num_experts_; ++k) {
+    out["ctrl_route_" + std::to_string(k + 1)] = routing_[0][k].item<double>();
+  }
+  return out;
+}
+
+std::vector<LossTerm> WsNerfController::ExtraLoss(const PatchBatch& batch,
+                                                  const PatchRenders& renders, int64_t,
+                                                  TrainerAccess&) {
+  at::Tensor guide;
+  {
+    at::NoGradGuard no_grad;  // the radiance-field loss never reaches the controller
+    const at::Tensor d = targets_->Patches(batch);
+    if (options_.variant == WsNerfVariant::kNoFusion) {
+      guide = d;  // K = 1, no mask: I_guide = D
+    } else {
+      PatchGuide pg = GuideForPatches(*network_->mask, routing_, at::full({1}, offset_, at::kFloat),
+                                      d, renders.sharp.detach(), options_.expert_sigma);
+      guide = pg.guide;
+      last_mask_mean_ = pg.mask.mean().item<double>();
+    }
+  }
+  at::Tensor loss = GuideLoss(renders.sharp, guide);
+  last_guide_loss_ = loss.item<double>();
+  const double weight = options_.alpha * (damped_ ? 0.0 : 1.0) * confidence_;
+  return {{"loss_guide", weight * loss}};
+}
+
+std::vector<TrainerHooks::Schedule> WsNerfController::Schedules() const {
+  return {{"control", options_.control_every}, {"refresh", BoundaryPeriod(boundaries_)}};
+}
+
+std::map<std::string, double> WsNerfController::OnSchedule(const std::string& name,
+                                                           int64_t completed_steps,
+                                                           TrainerAccess& trainer) {
+  if (name == "control") {
+    last_control_ = ControlStep(trainer, completed_steps);
+    return last_control_;
+  }
+  if (name == "refresh" &&
+      std::binary_search(boundaries_.begin(), boundaries_.end(), completed_steps)) {
+    const double change = targets_->Refresh(trainer);
+    if (options_.cycles.restart_field) trainer.ResetField(targets_->refreshes());
+    return {{"refresh_cycle", static_cast<double>(targets_->refreshes())},
+            {"refresh_d_change", change}};
+  }
+  return {};
+}
+
+std::map<std::string, double> WsNerfController::Telemetry() const {
+  std::map<std::string, double> t = {{"ctrl_confidence", confidence_},
+                                     {"ctrl_damp", damped_ ? 1.0 : 0.0},
+                                     {"loss_guide_raw", last_guide_loss_},
+                                     {"guide_refreshes", static_cast<double>(targets_->refreshes())}};
+  if (options_.variant != WsNerfVariant::kNoFusion) t["guide_mask_mean"] = last_mask_mean_;
+  return t;
+}
+
+Json WsNerfController::ResultsRecord() const {
+  Json routing = Json::array();
+  for (int k = 0; k < num_experts_; ++k) routing.push_back(routing_[0][k].item<double>());
+  Json boundaries = boundaries_;
+  return {{"executors", executors_record_},
+          {"dinov2", dinov2_ ? dinov2_->record() : Json("unused (no-world-state)")},
+          {"controller",
+           {{"variant", WsNerfVariantName(options_.variant)},
+            {"options", WsNerfOptionsToJson(options_)},
+            {"reward", quality_->record()},
+            {"control_steps", control_steps_},
+            {"refresh_steps", boundaries},
+            {"final_confidence", confidence_},
+            {"final_routing", routing},
+            {"final_damped", damped_},
+            {"network_parameters", [&] {
+               int64_t n = 0;
+               for (const auto& p : network_->parameters()) n += p.numel();
+               return n;
+             }()}}}};
+}
+
+std::map<std::string, at::Tensor> WsNerfController::State() const {
+  std::map<std::string, at::Tensor> state;
+  AppendModuleState(*network_, "net.", &state);
+  state["adam"] = OptimizerToTensor(*optimizer_);
+  for (const auto& [k, v] : network_->memory->State()) state["memory." + k] = v;
+  for (const auto& [k, v] : damping_.State()) state["damping." + k] = v;
+  if (targets_->initialized()) targets_->AppendState("guide.", &state);
+  state["held"] = at::tensor({static_cast<double>(control_steps_), has_previous_ ? 1.0 : 0.0,
+                              previous_quality_, previous_confidence_, confidence_, offset_,
+                              damped_ ? 1.0 : 0.0},
+                             at::kDouble);
+  state["routing"] = routing_;
+  state["previous_routing"] = previous_routing_;
+  return state;
+}
+
+void WsNerfController::LoadState(const std::map<std::string, at::Tensor>& state) {
+  LoadModuleState(*network_, "net.", state);
+  LoadOptimizerFromTensor(optimizer_.get(), RequireState(state, "adam"), "ws-nerf controller");
+  auto sub = [&](const std::string& prefix) {
+    std::map<std::string, at::Tensor> out;
+    for (const auto& [k, v] : state) {
+      if (k.rfind(prefix, 0) == 0) out[k.substr(prefix.size())] = v;
+    }
+    return out;
+  };
+  network_->memory->LoadState(sub("memory."));
+  damping_.LoadState(sub("damping."));
+  int slots = 0;
+  while (state.count("guide.d." + std::to_string(slots))) ++slots;
+  WSNERF_USER_CHECK(slots > 0, "checkpoint lacks the ws-nerf guide images (guide.d.0)");
+  targets_->LoadState("guide.", state, slots);
+  const at::Tensor held = RequireState(state, "held", {7}).to(at::kDouble);
+  control_steps_ = static_cast<int64_t>(held[0].item<double>());
+  has_previous_ = held[1].item<double>() != 0;
+  previous_quality_ = held[2].item<double>();
+  previous_confidence_ = held[3].item<double>();
+  confidence_ = held[4].item<double>();
+  offset_ = held[5].item<double>();
+  damped_ = held[6].item<double>() != 0;
+  routing_ = RequireState(state, "routing", {1, num_experts_}).clone();
+  previous_routing_ = RequireState(state, "previous_routing", {1, num_experts_}).clone();
+}
+
+}  // namespace wsnerf

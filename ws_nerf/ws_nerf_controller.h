@@ -1,0 +1,133 @@
+#pragma once
+// The WS-NeRF world-state controller as trainer hooks (SPEC 6, paper section III). Every
+// `control_every` iterations it observes a probe crop of a training view (the 2D estimate D and
+// the sharp render S through the frozen DINOv2 and the physical stream, or only their MSE in the
+// no-world-state ablation), advances the Mamba memory and the gate to H_t, reads the routing W_t,
+// the confidence C_t and the mask offset from the heads, scores fixed probe views with a
+// no-reference quality Q for the reward R_t = Q_t - Q_{t-1}, updates its own networks online
+// against pseudo-targets (own Adam; no gradient from the radiance-field loss), and runs the
+// damping. Between control steps the held W, C, offset and damping flag shape every batch's
+// guide I_guide = sum_k W_k [M E_k + (1 - M) D] and the compound loss
+// L = L_recon + alpha (1 - I_damp) C_t L_guide + gamma L_reg (L_recon and gamma L_reg are the
+// trainer's: blur model on, trajectory regularisation weight). D comes from the 2D executors
+// and is refreshed like DeepDeblurRF's (guide_targets.h).
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/json_config.h"
+#include "metrics/probe_quality.h"
+#include "ws_nerf/controller_parts.h"
+#include "ws_nerf/damping.h"
+#include "ws_nerf/guide_targets.h"
+#include "ws_nerf/temporal_memory.h"
+#include "ws_nerf/trainer_hooks.h"
+
+namespace torch::optim {
+class Adam;
+}
+
+namespace wsnerf {
+
+class FrozenDinov2;
+
+enum class WsNerfVariant { kFull, kNoWorldState, kNoMamba, kNoFusion };
+std::string WsNerfVariantName(WsNerfVariant variant);
+WsNerfVariant ParseWsNerfVariant(const std::string& name);  // UserError listing the names
+
+struct WsNerfOptions {
+  WsNerfVariant variant = WsNerfVariant::kFull;
+  int64_t control_every = 25;    // iterations between control steps (the paper's t)
+  double alpha = 1.0;            // weight of the guide term
+  double temperature = 1.0;      // routing softmax temperature tau
+  double expert_sigma = 1.5;     // Gaussian sigma of E3's low/high-pass split (pixels)
+  int probe_crop = 112;          // probe crop side (a multiple of 14; shrunk to fit the image)
+  int probe_crops = 4;           // size of the fixed rotating set of probe crops
+  int reward_views = 4;          // fixed training views scored by Q for the reward
+  double learning_rate = 6e-4;   // Adam of the controller's networks
+  std::string dinov2_weights;    // file; "" = models dir's dinov2_vits14.safetensors or random-init
+  ProbeQualityOptions reward;    // Q: -NIQE (pooled over the reward views) by default
+  OnlineUpdateOptions update;
+  DampingOptions damping;
+  TemporalMemoryOptions memory;
+  GuideCycleOptions cycles;      // D refreshes (as deepdeblurrf)
+  void Check() const;
+};
+// Reads method_options (keys as in WsNerfOptionsToJson); unknown keys are errors.
+WsNerfOptions ReadWsNerfOptions(const Json& method_options, const std::string& context);
+Json WsNerfOptionsToJson(const WsNerfOptions& options);
+
+// The controller's trainable networks (one module, one Adam).
+class ControllerNetwork : public torch::nn::Module {
+ public:
+  ControllerNetwork(const WsNerfOptions& options, int semantic_dim);
+  std::shared_ptr<PhysicalStream> physical;
+  std::shared_ptr<ObserverMlp> observer;
+  TemporalMemory memory{nullptr};
+  std::shared_ptr<ControllerHeads> heads;
+  std::shared_ptr<TextureMaskNet> mask;
+};
+
+class WsNerfController : public TrainerHooks {
+ public:
+  WsNerfController(const WsNerfOptions& options, std::unique_ptr<GuideTargets> targets,
+                   Json executors_record, const std::string& models_dir, uint64_t seed);
+  ~WsNerfController() override;
+
+  void OnStart(TrainerAccess& trainer) override;
+  std::vector<LossTerm> ExtraLoss(const PatchBatch& batch, const PatchRenders& renders,
+                                  int64_t step, TrainerAccess& trainer) override;
+  std::vector<Schedule> Schedules() const override;
+  std::map<std::string, double> OnSchedule(const std::string& name, int64_t completed_steps,
+                                           TrainerAccess& trainer) override;
+  std::map<std::string, double> Telemetry() const override;
+  Json ResultsRecord() const override;
+  std::map<std::string, at::Tensor> State() const override;
+  void LoadState(const std::map<std::string, at::Tensor>& state) override;
+
+  // The held controller outputs (tests).
+  double confidence() const { return confidence_; }
+  bool damped() const { return damped_; }
+  const at::Tensor& routing() const { return routing_; }
+  const ControllerNetwork& network() const { return *network_; }
+
+ private:
+  struct Crop {
+    int slot, x0, y0, side;
+  };
+  std::map<std::string, double> ControlStep(TrainerAccess& trainer, int64_t step);
+  at::Tensor Observe(const at::Tensor& d, const at::Tensor& s, PhysicalFeatures* physical);
+  double ScoreRewardViews(TrainerAccess& trainer) const;
+  void ChooseProbes(TrainerAccess& trainer);
+
+  WsNerfOptions options_;
+  std::unique_ptr<GuideTargets> targets_;
+  Json executors_record_;
+  uint64_t seed_;
+  std::unique_ptr<FrozenDinov2> dinov2_;
+  std::unique_ptr<ProbeQuality> quality_;
+  std::shared_ptr<ControllerNetwork> network_;
+  std::unique_ptr<torch::optim::Adam> optimizer_;
+  Damping damping_;
+  std::vector<Crop> probes_;
+  std::vector<int> reward_slots_;
+  std::vector<int64_t> boundaries_;
+  int num_experts_ = 3;
+  // Held between control steps (checkpointed).
+  int64_t control_steps_ = 0;
+  bool has_previous_ = false;
+  double previous_quality_ = 0;
+  double previous_confidence_ = 0;   // raw head output C_{t-1}
+  at::Tensor previous_routing_;      // raw W_{t-1}
+  double confidence_ = 1.0;          // C_t used by the loss (after damping)
+  at::Tensor routing_;               // W_t used by the guide (after damping)
+  double offset_ = 0;
+  bool damped_ = false;
+  // Telemetry of the latest control step and batch.
+  std::map<std::string, double> last_control_;
+  double last_guide_loss_ = 0;
+  double last_mask_mean_ = 0;
+};
+
+}  // namespace wsnerf
