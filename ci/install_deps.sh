@@ -19,6 +19,8 @@ PACKAGES=(
   libmatio-dev                # MATLAB .mat files (NIQE pristine model)
   libssl-dev                  # sha256 (OpenSSL libcrypto)
   libfmt-dev                  # formatted output
+  libplplot-dev               # telemetry plots (`wsnerf plot`): PLplot, a plotting library
+  plplot-driver-cairo         # PLplot's pngcairo driver (antialiased PNG), loaded at run time
 )
 
 missing=()

@@ -2,6 +2,29 @@ wsnerf_library(wsnerf_reports
   SOURCES matrix.cc result_store.cc runner.cc tables.cc
   DEPS wsnerf_core wsnerf_methods fmt::fmt)
 
+# Telemetry plots (`wsnerf plot`) draw with PLplot: libplplot-dev to build, plplot-driver-cairo
+# (its pngcairo driver, loaded at run time) to write PNGs. Optional: without either, wsnerf_plot,
+# its test and the subcommand are left out. GLOBAL: the executable in apps/ links it too.
+pkg_check_modules(PLPLOT QUIET IMPORTED_TARGET GLOBAL plplot-c++ plplot)
+set(_wsnerf_plot_missing "")
+if(NOT PLPLOT_FOUND)
+  set(_wsnerf_plot_missing "PLplot (Debian: libplplot-dev)")
+else()
+  pkg_get_variable(PLPLOT_DRIVER_DIR plplot drvdir)
+  if(NOT EXISTS "${PLPLOT_DRIVER_DIR}/cairo.driver_info")
+    set(_wsnerf_plot_missing "PLplot's cairo driver (Debian: plplot-driver-cairo)")
+  endif()
+endif()
+if(_wsnerf_plot_missing)
+  message(STATUS "${_wsnerf_plot_missing} not found: `wsnerf plot` is not built")
+else()
+  wsnerf_library(wsnerf_plot SOURCES plot.cc DEPS wsnerf_core PRIVATE_DEPS PkgConfig::PLPLOT)
+  # Whoever links the reports gets the plots (and WSNERF_HAVE_PLOT for the subcommand table).
+  target_compile_definitions(wsnerf_plot INTERFACE WSNERF_HAVE_PLOT)
+  target_link_libraries(wsnerf_reports PUBLIC wsnerf_plot)
+  wsnerf_test(wsnerf_plot_test SOURCES plot_test.cc DEPS wsnerf_plot ${OpenCV_LIBS} LABELS unit)
+endif()
+
 wsnerf_test(wsnerf_reports_test
   SOURCES matrix_test.cc tables_test.cc
   DEPS wsnerf_reports
