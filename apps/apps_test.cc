@@ -81,8 +81,8 @@ TEST(WsnerfCliTest, UnknownSubcommandsAndOptionsExitTwo) {
 TEST(WsnerfCliTest, EverySubcommandHasHelp) {
   const Result list = RunWsnerf("help");
   int listed = 0;
-  for (const char* name : {"version", "generate", "colmap", "niqe-fit", "train", "render", "eval",
-                           "bench", "tables", "models", "quick"}) {
+  for (const char* name : {"version", "generate", "colmap", "niqe-fit", "train-deblur", "train",
+                           "render", "eval", "bench", "tables", "plot", "models", "quick"}) {
     if (list.output.find("  " + std::string(name) + " ") == std::string::npos) continue;
     ++listed;
     Result r = RunWsnerf(std::string(name) + " --help");

@@ -2,6 +2,7 @@
 // quick matrix and renders the tables; a stage whose library is not built is named, not faked.
 // Everything is resumable: data whose generator.json matches is kept, done jobs are skipped.
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -19,15 +20,20 @@
 #include "reports/runner.h"
 #include "reports/tables.h"
 #endif
+#ifdef WSNERF_HAVE_NAFNET
+#include "ws_nerf/deblur_training.h"
+#endif
 
 namespace wsnerf {
 namespace fs = std::filesystem;
 namespace {
 
-// The embedded default matrix of the main job: the native methods on the motion split and, with
-// no-reference metrics, on the real-like split (sharp-oracle needs sharp GT, which real-like
-// does not have). Defocus and SB are left out of the default only to keep the CPU job short;
-// `--matrix` runs any other selection (configs/matrices/).
+// The embedded default matrix of the main job: every method on the motion split (Table I and,
+// with the ablations, Table II) and plain NeRF with no-reference metrics on the real-like split
+// (sharp-oracle needs sharp GT, which real-like does not have). Defocus and SB are left out of
+// the default only to keep the CPU job short; `--matrix` runs any other selection
+// (configs/matrices/). The methods that need the 2D executors get them from the train-deblur
+// stage (method_options.executors is added per method).
 constexpr const char* kQuickMatrix = R"({
   "name": "quick",
   "preset": "quick",
@@ -35,9 +41,15 @@ constexpr const char* kQuickMatrix = R"({
     {"name": "motion",  "root": "data/motion/test"},
     {"name": "real",    "root": "data/real/test", "methods": ["nerf"]}
   ],
-  "methods": ["nerf", "bad-nerf", "sharp-oracle"],
+  "methods": ["nerf", "bad-nerf", "sharp-oracle", "deepdeblurrf", "ws-nerf",
+              "ws-nerf/no-world-state", "ws-nerf/no-mamba", "ws-nerf/no-fusion"],
   "seeds": [0]
 })";
+
+// Methods that train towards the 2D executors' estimates.
+bool NeedsExecutors(const std::string& method) {
+  return method == "deepdeblurrf" || method.rfind("ws-nerf", 0) == 0;
+}
 
 void Stage(const char* name, const char* what) { std::printf("\n== %s: %s\n", name, what); }
 
@@ -92,18 +104,59 @@ int RunQuickCommand(int argc, char** argv) {
     return kExitOk;
 #endif
 
-    Stage("train-deblur", "2D executors (NAFNet N0 and Ng)");
-    std::printf("NOT AVAILABLE YET: methods that need them (deepdeblurrf, ws-nerf and its "
-                "ablations) are not in the matrix.\n");
-
-    Stage("bench", "the quick matrix (methods x scenes x seeds)");
 #ifdef WSNERF_HAVE_REPORTS
     Json embedded = Json::parse(kQuickMatrix);
     embedded["name"] = preset;
     embedded["preset"] = preset;
-    const MatrixSpec spec = matrix_path.empty()
-                                ? ParseMatrix(embedded, "embedded quick matrix", root.string())
-                                : ReadMatrixFile(matrix_path, root.string());
+    MatrixSpec spec = matrix_path.empty()
+                          ? ParseMatrix(embedded, "embedded quick matrix", root.string())
+                          : ReadMatrixFile(matrix_path, root.string());
+    Stage("train-deblur", "2D executors (NAFNet N0 and Ng) on the training scenes");
+    std::string executors;
+    bool needs_executors = false;
+    for (const std::string& method : spec.methods) needs_executors |= NeedsExecutors(method);
+    for (const MatrixDataset& d : spec.datasets) {
+      for (const std::string& method : d.methods) needs_executors |= NeedsExecutors(method);
+    }
+#ifdef WSNERF_HAVE_NAFNET
+    if (!needs_executors) {
+      std::printf("no method of the matrix needs them: skipped\n");
+    } else {
+      TrainDeblurRequest request;
+      request.data_dir = data.string();
+      request.out_dir = (root / "executors" / preset).string();
+      request.preset = preset;
+      const TrainDeblurOutcome outcome = TrainDeblur(request);
+      executors = request.out_dir;
+      std::printf("%s %s\n", outcome.skipped ? "executors already trained (kept):" : "executors:",
+                  outcome.results_path.c_str());
+    }
+#else
+    std::printf("NOT AVAILABLE: the NAFNet library is not built; methods that need the "
+                "executors (deepdeblurrf, ws-nerf and its ablations) are dropped.\n");
+#endif
+
+    if (executors.empty()) {
+      auto drop = [](std::vector<std::string>* methods) {
+        methods->erase(std::remove_if(methods->begin(), methods->end(), NeedsExecutors),
+                       methods->end());
+      };
+      drop(&spec.methods);
+      // A dataset whose own list empties would fall back to all methods: drop it instead.
+      std::vector<MatrixDataset> kept;
+      for (MatrixDataset& d : spec.datasets) {
+        const bool had_list = !d.methods.empty();
+        drop(&d.methods);
+        if (!had_list || !d.methods.empty()) kept.push_back(d);
+      }
+      spec.datasets = kept;
+    }
+    for (const std::string& method : spec.methods) {
+      if (NeedsExecutors(method) && !executors.empty()) {
+        spec.method_overrides[method].push_back("method_options.executors=" + executors);
+      }
+    }
+    Stage("bench", "the quick matrix (methods x scenes x seeds)");
     RunnerOptions runner;
     runner.runs_root = (root / "runs").string();
     runner.jobs = jobs;

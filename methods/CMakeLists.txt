@@ -29,6 +29,15 @@ wsnerf_test(wsnerf_methods_e2e_test
   LABELS e2e
   TIMEOUT 600)
 
+# deepdeblurrf and WS-NeRF (+ ablations) end to end on a tiny generated scene (a few minutes).
+if(TARGET wsnerf_controller)
+  wsnerf_test(wsnerf_guided_methods_e2e_test
+    SOURCES guided_methods_e2e_test.cc
+    DEPS wsnerf_methods
+    LABELS e2e
+    TIMEOUT 1200)
+endif()
+
 # Quality check on the quick preset's motion scenes (minutes per method): `slow` label, not CI.
 #   ctest --test-dir build -L slow -R Quality --output-on-failure
 wsnerf_test(wsnerf_methods_quality_test

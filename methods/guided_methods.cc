@@ -7,6 +7,7 @@
 #include "ws_nerf/deepdeblurrf_hooks.h"
 #include "ws_nerf/guide_targets.h"
 #include "ws_nerf/nafnet.h"
+#include "ws_nerf/reward_model.h"
 #include "ws_nerf/ws_nerf_controller.h"
 
 namespace wsnerf {
@@ -16,8 +17,8 @@ namespace {
 std::unique_ptr<GuideTargets> BindExecutors(const DeblurExecutors& executors) {
   NafNet n0 = executors.n0, ng = executors.ng;
   return std::make_unique<GuideTargets>(
-      [n0](const at::Tensor& blurry) { return RunNafNet(*n0, blurry); },
-      [ng](const at::Tensor& blurry, const at::Tensor& render) {
+      [n0](const at::Tensor& blurry) mutable { return RunNafNet(*n0, blurry); },
+      [ng](const at::Tensor& blurry, const at::Tensor& render) mutable {
         return RunNafNet(*ng, blurry, render);
       });
 }
@@ -47,8 +48,18 @@ std::shared_ptr<TrainerHooks> MakeWsNerfHooks(const std::string& variant, const 
                                               const TrainerOptions&, const MethodContext& context) {
   Json method_options = context.method_options;
   method_options["variant"] = variant;
-  const WsNerfOptions options = ReadWsNerfOptions(method_options, "config.json: method_options");
-  DeblurExecutors executors = LoadDeblurExecutors(ExecutorsFolder(context, "ws-nerf"));
+  WsNerfOptions options = ReadWsNerfOptions(method_options, "config.json: method_options");
+  const std::string folder = ExecutorsFolder(context, "ws-nerf");
+  DeblurExecutors executors = LoadDeblurExecutors(folder);
+  if (options.reward.scorer == "niqe" && options.reward.niqe_model.empty()) {
+    // The reward's pristine model was fitted on the same training scenes as the executors.
+    const std::string model = (std::filesystem::path(folder) / kRewardNiqeModelFile).string();
+    WSNERF_USER_CHECK(std::filesystem::exists(model), folder, ": lacks the reward's NIQE model ",
+                      kRewardNiqeModelFile, " (made by `wsnerf train-deblur`; re-run it) or set "
+                      "method_options.reward.niqe_model");
+    options.reward.niqe_model = model;
+    options.reward.niqe_block_size = kRewardNiqeBlockSize;
+  }
   return std::make_shared<WsNerfController>(options, BindExecutors(executors), executors.record,
                                             context.models_dir, context.seed);
 }

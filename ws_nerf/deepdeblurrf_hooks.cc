@@ -16,9 +16,7 @@ DeepDeblurRfOptions ReadDeepDeblurRfOptions(const Json& method_options, const st
   DeepDeblurRfOptions o;
   JsonObjectReader r(method_options, context);
   r.Skip("executors");
-  r.Read("cycles", &o.cycles.cycles);
-  r.Read("cycle_weights", &o.cycles.cycle_weights);
-  r.Read("restart_field", &o.cycles.restart_field);
+  ReadGuideCycleOptions(r.Child("cycles"), &o.cycles);
   r.Read("guide_weight", &o.guide_weight);
   r.Finish();
   o.Check();
@@ -71,11 +69,9 @@ Json DeepDeblurRfHooks::ResultsRecord() const {
   Json boundaries = boundaries_;
   return {{"executors", executors_record_},
           {"guide",
-           {{"cycles", options_.cycles.cycles},
-            {"cycle_weights", options_.cycles.cycle_weights},
+           {{"cycles", GuideCycleOptionsToJson(options_.cycles)},
             {"refresh_steps", boundaries},
             {"refreshes_done", targets_->refreshes()},
-            {"restart_field", options_.cycles.restart_field},
             {"loss", "0.8 L1 + 0.2 (1 - SSIM)"},
             {"ssim", {{"window", SsimLossOptions().window_size},
                       {"sigma", SsimLossOptions().sigma},

@@ -17,6 +17,19 @@ void GuideCycleOptions::Check() const {
   }
 }
 
+void ReadGuideCycleOptions(JsonObjectReader reader, GuideCycleOptions* options) {
+  reader.Read("cycles", &options->cycles);
+  reader.Read("cycle_weights", &options->cycle_weights);
+  reader.Read("restart_field", &options->restart_field);
+  reader.Finish();
+}
+
+Json GuideCycleOptionsToJson(const GuideCycleOptions& options) {
+  return {{"cycles", options.cycles},
+          {"cycle_weights", options.cycle_weights},
+          {"restart_field", options.restart_field}};
+}
+
 std::vector<int64_t> CycleBoundaries(const GuideCycleOptions& options, int64_t total_steps) {
   options.Check();
   const double sum = std::accumulate(options.cycle_weights.begin(), options.cycle_weights.end(), 0.0);

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "core/json_config.h"
 #include "ws_nerf/patch_sampler.h"
 #include "ws_nerf/trainer_hooks.h"
 
@@ -34,6 +35,10 @@ struct GuideCycleOptions {
   bool restart_field = false;
   void Check() const;
 };
+
+// Reads {"cycles", "cycle_weights", "restart_field"} (unknown keys are errors) and back.
+void ReadGuideCycleOptions(JsonObjectReader reader, GuideCycleOptions* options);
+Json GuideCycleOptionsToJson(const GuideCycleOptions& options);
 
 // Completed-step counts after which D is refreshed (ascending, cycles - 1 of them, each >= 1).
 std::vector<int64_t> CycleBoundaries(const GuideCycleOptions& options, int64_t total_steps);

@@ -138,6 +138,7 @@ TEST(DeepDeblurRfHooks, GuideOnlyTrainingRefreshesAtBoundariesAndResumes) {
   EXPECT_EQ(summary.resumed_from, 5);
   const Json record = hooks->ResultsRecord();
   EXPECT_EQ(record.at("guide").at("refresh_steps"), (Json{3, 6}));
+  EXPECT_EQ(record.at("guide").at("cycles").at("cycles"), 3);
   // Refreshed at 3 before the kill, restored from step 5's checkpoint, refreshed at 6.
   EXPECT_EQ(record.at("guide").at("refreshes_done"), 2);
   std::vector<int64_t> refresh_steps;
@@ -171,8 +172,12 @@ TEST(DeepDeblurRfHooks, RestartReinitialisesTheFieldAtEachBoundary) {
   // The restart at step 2 is the only difference between the two runs.
   EXPECT_FALSE(at::equal(run(true), run(false)));
   EXPECT_TRUE(at::equal(run(false), run(false)));
-  EXPECT_THROW(ReadDeepDeblurRfOptions(Json{{"cycles", 0}}, "test"), UserError);
-  EXPECT_THROW(ReadDeepDeblurRfOptions(Json{{"cycle_weigths", Json::array()}}, "test"), UserError);
+  EXPECT_THROW(ReadDeepDeblurRfOptions(Json{{"cycles", {{"cycles", 0}}}}, "test"), UserError);
+  EXPECT_THROW(ReadDeepDeblurRfOptions(Json{{"cycles", {{"cycle_weigths", Json::array()}}}}, "test"),
+               UserError);
+  const DeepDeblurRfOptions two =
+      ReadDeepDeblurRfOptions(Json{{"cycles", {{"cycles", 2}, {"cycle_weights", {1, 3}}}}}, "test");
+  EXPECT_EQ(CycleBoundaries(two.cycles, 100), (std::vector<int64_t>{25}));
 }
 
 }  // namespace

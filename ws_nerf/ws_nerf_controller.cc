@@ -102,9 +102,7 @@ Json WsNerfOptionsToJson(const WsNerfOptions& o) {
                       {"mask_weight", o.update.mask_weight}}},
           {"damping", DampingOptionsToJson(o.damping)},
           {"memory", {{"window", o.memory.window}, {"use_mamba", o.memory.use_mamba}}},
-          {"cycles", {{"cycles", o.cycles.cycles},
-                      {"cycle_weights", o.cycles.cycle_weights},
-                      {"restart_field", o.cycles.restart_field}}}};
+          {"cycles", GuideCycleOptionsToJson(o.cycles)}};
 }
 
 WsNerfOptions ReadWsNerfOptions(const Json& method_options, const std::string& context) {
@@ -145,13 +143,7 @@ WsNerfOptions ReadWsNerfOptions(const Json& method_options, const std::string& c
     m.Read("use_mamba", &o.memory.use_mamba);
     m.Finish();
   }
-  {
-    JsonObjectReader c = r.Child("cycles");
-    c.Read("cycles", &o.cycles.cycles);
-    c.Read("cycle_weights", &o.cycles.cycle_weights);
-    c.Read("restart_field", &o.cycles.restart_field);
-    c.Finish();
-  }
+  ReadGuideCycleOptions(r.Child("cycles"), &o.cycles);
   r.Finish();
   // The ablations are defined by the variant (SPEC 6 "Ablations"), not by loose switches.
   if (o.variant == WsNerfVariant::kNoMamba) o.memory.use_mamba = false;

@@ -47,7 +47,13 @@ struct WsNerfOptions {
   int reward_views = 4;          // fixed training views scored by Q for the reward
   double learning_rate = 6e-4;   // Adam of the controller's networks
   std::string dinov2_weights;    // file; "" = models dir's dinov2_vits14.safetensors or random-init
-  ProbeQualityOptions reward;    // Q: -NIQE (pooled over the reward views) by default
+  // Q: -NIQE pooled over the reward views, with the pristine model fitted at 32-pixel blocks on
+  // the training scenes (reward_model.h; niqe_model "" = the executors folder's model).
+  ProbeQualityOptions reward = [] {
+    ProbeQualityOptions o;
+    o.niqe_block_size = 32;
+    return o;
+  }();
   OnlineUpdateOptions update;
   DampingOptions damping;
   TemporalMemoryOptions memory;
