@@ -4,7 +4,8 @@ file(GLOB WSNERF_COMMAND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*
 # WSNERF_FOLDERS) is left out of the executable and of its table.
 set(WSNERF_COMMAND_LIBRARIES
     eval:wsnerf_metrics niqe_fit:wsnerf_metrics generate:wsnerf_datasets colmap:wsnerf_datasets
-    train:wsnerf_methods render:wsnerf_methods bench:wsnerf_reports tables:wsnerf_reports)
+    train:wsnerf_methods render:wsnerf_methods bench:wsnerf_reports tables:wsnerf_reports
+    train_deblur:wsnerf_nafnet plot:wsnerf_plot)
 foreach(entry ${WSNERF_COMMAND_LIBRARIES})
   string(REPLACE ":" ";" pair ${entry})
   list(GET pair 0 command)
@@ -23,6 +24,11 @@ foreach(folder metrics datasets ws_nerf methods baselines_adapters reports)
     target_compile_definitions(wsnerf PRIVATE WSNERF_HAVE_${upper})
   endif()
 endforeach()
+# The 2D executors' training (train-deblur) is a part library of ws_nerf/.
+if(TARGET wsnerf_nafnet)
+  target_link_libraries(wsnerf PRIVATE wsnerf_nafnet)
+  target_compile_definitions(wsnerf PRIVATE WSNERF_HAVE_NAFNET)
+endif()
 wsnerf_target_options(wsnerf)
 set_target_properties(wsnerf PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 # `tables` shows the paper's numbers from configs/ of the source tree by default.

@@ -19,6 +19,10 @@ const std::vector<Command>& Commands() {
 #ifdef WSNERF_HAVE_METRICS
       {"niqe-fit", "Fit a NIQE pristine model from a folder of sharp images", RunNiqeFitCommand},
 #endif
+#ifdef WSNERF_HAVE_NAFNET
+      {"train-deblur", "Train the NAFNet executors N0 and Ng on the generator's training scenes",
+       RunTrainDeblurCommand},
+#endif
 #ifdef WSNERF_HAVE_METHODS
       {"train", "Train a method (nerf, bad-nerf, sharp-oracle, ...) on a scene into a run directory",
        RunTrainCommand},
@@ -34,6 +38,9 @@ const std::vector<Command>& Commands() {
       {"bench", "Run a matrix of jobs (skips done ones; --jobs N locally, --slurm for clusters)",
        RunBenchCommand},
       {"tables", "Render Table I/II (md, tex, csv) from run directories", RunTablesCommand},
+#endif
+#ifdef WSNERF_HAVE_PLOT
+      {"plot", "Plot a run's telemetry.jsonl against step into a PNG (PLplot)", RunPlotCommand},
 #endif
       {"models", "List the weight files found in --models DIR (or $WSNERF_MODELS) with sha256",
        RunModelsCommand},

@@ -29,5 +29,7 @@ int RunBenchCommand(int argc, char** argv);
 int RunTablesCommand(int argc, char** argv);
 int RunModelsCommand(int argc, char** argv);
 int RunQuickCommand(int argc, char** argv);
+int RunTrainDeblurCommand(int argc, char** argv);
+int RunPlotCommand(int argc, char** argv);
 
 }  // namespace wsnerf

@@ -33,7 +33,8 @@ namespace {
 // (sharp-oracle needs sharp GT, which real-like does not have). Defocus and SB are left out of
 // the default only to keep the CPU job short; `--matrix` runs any other selection
 // (configs/matrices/). The methods that need the 2D executors get them from the train-deblur
-// stage (method_options.executors is added per method).
+// stage (method_options.executors is added per method). Table II's ablation rows cost one
+// ws-nerf run each (~10 min here): `--matrix configs/matrices/quick_table2.json` adds them.
 constexpr const char* kQuickMatrix = R"({
   "name": "quick",
   "preset": "quick",
@@ -41,8 +42,7 @@ constexpr const char* kQuickMatrix = R"({
     {"name": "motion",  "root": "data/motion/test"},
     {"name": "real",    "root": "data/real/test", "methods": ["nerf"]}
   ],
-  "methods": ["nerf", "bad-nerf", "sharp-oracle", "deepdeblurrf", "ws-nerf",
-              "ws-nerf/no-world-state", "ws-nerf/no-mamba", "ws-nerf/no-fusion"],
+  "methods": ["nerf", "bad-nerf", "sharp-oracle", "deepdeblurrf", "ws-nerf"],
   "seeds": [0]
 })";
 

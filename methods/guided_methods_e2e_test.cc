@@ -57,14 +57,14 @@ RunOutcome Train(const std::string& method, const std::string& out) {
   request.scene_dir = Data().scene;
   request.out_dir = out;
   request.preset = "tiny";
-  request.overrides = {"iterations=40", "checkpoint_every=20", "probe_every=20",
+  request.overrides = {"iterations=100", "checkpoint_every=50", "probe_every=50",
                        "sampler.num_patches=2", "trajectory.num_virtual_cameras=3",
                        "method_options.executors=" + Data().executors};
   // Two alternation cycles (one D refresh): each refresh renders all 29 training views.
   request.overrides.push_back("method_options.cycles.cycles=2");
   request.overrides.push_back("method_options.cycles.cycle_weights=[1,1]");
   if (method != "deepdeblurrf") {
-    request.overrides.push_back("method_options.control_every=10");
+    request.overrides.push_back("method_options.control_every=20");
     request.overrides.push_back("method_options.reward_views=2");
   }
   return RunMethod(request);
@@ -84,16 +84,16 @@ TEST(GuidedMethodsE2e, ExecutorsDeepDeblurRfWsNerfAndItsAblations) {
   const RunOutcome outcome = Train("deepdeblurrf", out);
   const Json& r = outcome.results;
   EXPECT_TRUE(r["mean"]["psnr"].is_number());
-  // The guide loss falls within the first cycle (steps 1-10 vs 11-20). Over the whole run it
-  // need not: at step 20 D is refreshed by Ng from a 40-step field's render, a new target.
-  double loss_10 = 0, loss_20 = 0;
+  // The guide loss falls within the first cycle (steps 1-10 vs 41-50). Over the whole run it
+  // need not: at step 50 D is refreshed by Ng from a 50-step field's render, a new target.
+  double loss_10 = 0, loss_50 = 0;
   for (const Json& line : ReadTelemetry(TelemetryPath(out))) {
     if (line.contains("event") || !line.contains("loss_guide")) continue;
     if (line["step"] == 10) loss_10 = line["loss_guide"];
-    if (line["step"] == 20) loss_20 = line["loss_guide"];
+    if (line["step"] == 50) loss_50 = line["loss_guide"];
   }
   EXPECT_GT(loss_10, 0.0);
-  EXPECT_LT(loss_20, loss_10);
+  EXPECT_LT(loss_50, loss_10);
   EXPECT_EQ(r["weights"]["guide"]["refreshes_done"], 1);  // 2 cycles: 1 boundary
   EXPECT_TRUE(r["weights"]["executors"].contains("folder") ||
               r["weights"]["executors"].is_object());
@@ -112,7 +112,7 @@ TEST(GuidedMethodsE2e, ExecutorsDeepDeblurRfWsNerfAndItsAblations) {
         << method;
     EXPECT_TRUE(r["mean"]["psnr"].is_number()) << method;
     const Json& controller = r["weights"]["controller"];
-    EXPECT_EQ(controller["control_steps"], 5) << method;  // step 0 + every 10 of 40
+    EXPECT_EQ(controller["control_steps"], 6) << method;  // step 0 + every 20 of 100
     EXPECT_EQ(controller["reward"]["block_size"], kRewardNiqeBlockSize) << method;
     int control_lines = 0;
     for (const Json& line : ReadTelemetry(TelemetryPath(dir))) {
@@ -121,7 +121,7 @@ TEST(GuidedMethodsE2e, ExecutorsDeepDeblurRfWsNerfAndItsAblations) {
         EXPECT_TRUE(line.contains("ctrl_reward") && line.contains("ctrl_confidence")) << method;
       }
     }
-    EXPECT_EQ(control_lines, 4) << method;
+    EXPECT_EQ(control_lines, 5) << method;
     std::printf("%s tiny: PSNR %.2f, final C %.3f, train %.1f s (hooks %.1f s)\n", method,
                 r["mean"]["psnr"].get<double>(), controller["final_confidence"].get<double>(),
                 r["timings"]["train_seconds"].get<double>(),

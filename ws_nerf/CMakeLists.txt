@@ -3,7 +3,7 @@
 # part; the trainer part appends to WSNERF_WS_NERF_TRAINER_SOURCES / _TRAINER_DEPS in the
 # marked block below.
 set(WSNERF_WS_NERF_KERNEL_SOURCES
-  hash_encoding.cc sh_encoding.cc contraction.cc mixed_precision.cc field.cc occupancy_grid.cc
+  hash_encoding.cc sh_encoding.cc contraction.cc field.cc occupancy_grid.cc
   ray_marching.cc sample_pruning.cc compositing.cc renderer.cc)
 set(WSNERF_WS_NERF_TRAINER_SOURCES)
 set(WSNERF_WS_NERF_TRAINER_TESTS)
@@ -41,9 +41,15 @@ endfunction()
 
 # NAFNet N0 / Ng (2D executors) and their training (`wsnerf train-deblur`).
 wsnerf_ws_nerf_part(wsnerf_nafnet
-  SOURCES nafnet.cc deblur_training.cc
+  SOURCES nafnet.cc deblur_training.cc reward_model.cc
   TESTS nafnet_test.cc deblur_training_test.cc
   DEPS wsnerf_ws_nerf wsnerf_datasets wsnerf_metrics)
+if(TARGET wsnerf_nafnet)
+  # train-deblur end to end on generated tiny data: the tiny preset and the bootstrap render
+  # input (~2-3 minutes on 2 cores).
+  wsnerf_test(wsnerf_nafnet_e2e_test SOURCES deblur_training_e2e_test.cc DEPS wsnerf_nafnet
+    LABELS e2e)
+endif()
 # DINOv2 ViT-S/14 (frozen semantic backbone of the observer).
 wsnerf_ws_nerf_part(wsnerf_dinov2
   SOURCES dinov2.cc
@@ -99,7 +105,7 @@ endif()
 # Kernel/field tests (fast: parity, gradcheck, determinism, a tiny fit) and benchmarks.
 wsnerf_test(wsnerf_ws_nerf_kernels_test
   SOURCES hash_encoding_test.cc sh_encoding_test.cc contraction_test.cc compositing_test.cc
-          ray_marching_test.cc sample_pruning_test.cc mixed_precision_test.cc field_test.cc
+          ray_marching_test.cc sample_pruning_test.cc field_test.cc
           renderer_test.cc
   DEPS wsnerf_ws_nerf_kernels
   LABELS unit)
