@@ -30,6 +30,12 @@ Json TrainPreset(const std::string& name) {
     // set for 200k steps): at 5e-4 the offsets reached RMS 0.0007 of the true blur's 0.023 in 600
     // steps and bad-nerf gained 0.04 dB over nerf; at 5e-3 -> 1e-3 +0.77 dB, at 1e-2 -> 2e-3
     // +0.69 dB (quick motion test scene).
+    // The occupancy threshold stays 0.01 (an opacity per step of (far - near) / 48), which skips
+    // nothing here: the room scenes stay foggy within 600 steps (median cell 0.06 per step, the
+    // untrained field 0.045). Skipping the fog costs quality: threshold 0.05 gave 31-40 samples
+    // per ray at step 600 but sharp-oracle -0.16 dB on a second generated scene (float32;
+    // 22.51 vs 22.53 on scene 0); 0.1: -0.23 dB; ema_decay 0.8: -0.24 dB; density_bias -3 (a
+    // transparent start): the same fog by step 600.
     return Json::parse(R"({
       "iterations": 600,
       "sampler": {"patch_size": 16, "num_patches": 8},

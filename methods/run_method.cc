@@ -16,6 +16,7 @@
 #include "methods/method_registry.h"
 #include "methods/presets.h"
 #include "metrics/protocol.h"
+#include "ws_nerf/mixed_precision.h"
 #include "ws_nerf/trainer.h"
 
 namespace wsnerf {
@@ -273,6 +274,7 @@ RunOutcome RunMethod(const RunRequest& request) {
         {"rays_per_iteration", used.sampler.RaysPerBatch() *
                                    (used.blur_model ? used.trajectory.num_virtual_cameras : 1)},
         {"virtual_cameras", used.blur_model ? used.trajectory.num_virtual_cameras : 1},
+        {"precision", PrecisionJson(used.field.precision, used.device)},
         {"learning_rates",
          {{"mlp", {used.lr_mlp_init, used.lr_mlp_final}},
           {"grid", {used.lr_grid_init, used.lr_grid_final}},

@@ -3,7 +3,7 @@
 # part; the trainer part appends to WSNERF_WS_NERF_TRAINER_SOURCES / _TRAINER_DEPS in the
 # marked block below.
 set(WSNERF_WS_NERF_KERNEL_SOURCES
-  hash_encoding.cc sh_encoding.cc contraction.cc field.cc occupancy_grid.cc
+  hash_encoding.cc sh_encoding.cc contraction.cc mixed_precision.cc field.cc occupancy_grid.cc
   ray_marching.cc sample_pruning.cc compositing.cc renderer.cc)
 set(WSNERF_WS_NERF_TRAINER_SOURCES)
 set(WSNERF_WS_NERF_TRAINER_TESTS)
@@ -105,7 +105,7 @@ endif()
 # Kernel/field tests (fast: parity, gradcheck, determinism, a tiny fit) and benchmarks.
 wsnerf_test(wsnerf_ws_nerf_kernels_test
   SOURCES hash_encoding_test.cc sh_encoding_test.cc contraction_test.cc compositing_test.cc
-          ray_marching_test.cc sample_pruning_test.cc field_test.cc
+          ray_marching_test.cc sample_pruning_test.cc mixed_precision_test.cc field_test.cc
           renderer_test.cc
   DEPS wsnerf_ws_nerf_kernels
   LABELS unit)

@@ -46,10 +46,12 @@ void FieldOptions::Check() const {
                     "field.density_activation must be \"trunc_exp\" or \"softplus\", got \"",
                     density_activation, "\"");
   WSNERF_USER_CHECK(std::isfinite(density_bias), "field.density_bias must be finite");
+  CheckPrecisionName(precision, "trainer.precision");
 }
 
 RadianceField::RadianceField(const FieldOptions& options) : options_(options) {
   options_.Check();
+  precision_ = ResolvePrecision(options_.precision);
   layout_ = MakeHashGridLayout(options_.encoding);
   table_ = register_parameter("hash_table", InitHashTable(layout_, options_.encoding.init_scale));
   int64_t in = options_.encoding.OutputDim();
@@ -73,22 +75,30 @@ RadianceField::RadianceField(const FieldOptions& options) : options_(options) {
 
 at::Tensor RadianceField::DensityTrunk(const at::Tensor& unit_positions) {
   at::Tensor h = HashEncode(unit_positions, table_, layout_);
-  for (size_t i = 0; i + 1 < density_layers_.size(); ++i) h = at::relu(density_layers_[i]->forward(h));
-  return density_layers_.back()->forward(h);
+  for (size_t i = 0; i + 1 < density_layers_.size(); ++i) {
+    h = at::relu(LinearIn(precision_, h, density_layers_[i]));
+  }
+  return LinearIn(precision_, h, density_layers_.back());
 }
 
 at::Tensor RadianceField::Activate(const at::Tensor& raw) const {
-  at::Tensor x = raw + options_.density_bias;
+  // Float32 from here on (a no-op on the float32 path): exp amplifies rounding errors.
+  at::Tensor x = raw.to(at::kFloat) + options_.density_bias;
   if (options_.density_activation == "softplus") return at::softplus(x);
   return TruncExpFunction::apply(x);
 }
 
 at::Tensor RadianceField::ColorHead(const at::Tensor& trunk_out, const at::Tensor& sh) {
-  at::Tensor h = options_.geo_features > 0
-                     ? at::cat({trunk_out.slice(1, 1), sh}, 1)
-                     : sh;
-  for (size_t i = 0; i + 1 < color_layers_.size(); ++i) h = at::relu(color_layers_[i]->forward(h));
-  return at::sigmoid(color_layers_.back()->forward(h));
+  // sh arrives in the trunk's dtype (bf16 on the mixed-precision path).
+  at::Tensor h = options_.geo_features > 0 ? at::cat({trunk_out.slice(1, 1), sh}, 1) : sh;
+  for (size_t i = 0; i + 1 < color_layers_.size(); ++i) {
+    h = at::relu(LinearIn(precision_, h, color_layers_[i]));
+  }
+  return at::sigmoid(LinearIn(precision_, h, color_layers_.back()).to(at::kFloat));
+}
+
+at::ScalarType RadianceField::ComputeType() const {
+  return precision_ == Precision::kBFloat16 ? at::kBFloat16 : at::kFloat;
 }
 
 FieldOutput RadianceField::Query(const at::Tensor& positions, const at::Tensor& directions) {
@@ -98,7 +108,7 @@ FieldOutput RadianceField::Query(const at::Tensor& positions, const at::Tensor& 
   at::Tensor unit_dirs = directions / directions.norm(2, 1, true).clamp_min(1e-12);
   FieldOutput out;
   out.sigma = Activate(trunk.select(1, 0));
-  out.rgb = ColorHead(trunk, SphericalHarmonics(unit_dirs, options_.sh_degree));
+  out.rgb = ColorHead(trunk, SphericalHarmonics(unit_dirs, options_.sh_degree).to(ComputeType()));
   return out;
 }
 
@@ -112,7 +122,10 @@ FieldOutput RadianceField::QueryPacked(const at::Tensor& positions,
                "ray_indices must be [M]");
   at::Tensor trunk = DensityTrunk(Contract(positions, options_.contraction));
   at::Tensor unit_dirs = ray_directions / ray_directions.norm(2, 1, true).clamp_min(1e-12);
-  at::Tensor sh = SphericalHarmonics(unit_dirs, options_.sh_degree).index_select(0, ray_indices);
+  // Cast per ray, then gather per sample (half the bytes on the bf16 path).
+  at::Tensor sh = SphericalHarmonics(unit_dirs, options_.sh_degree)
+                      .to(ComputeType())
+                      .index_select(0, ray_indices);
   FieldOutput out;
   out.sigma = Activate(trunk.select(1, 0));
   out.rgb = ColorHead(trunk, sh);

@@ -9,6 +9,7 @@
 
 #include "ws_nerf/contraction.h"
 #include "ws_nerf/hash_encoding.h"
+#include "ws_nerf/mixed_precision.h"
 
 #include <ATen/ATen.h>
 #include <torch/nn/module.h>
@@ -39,6 +40,11 @@ struct FieldOptions {
   std::string density_activation = "trunc_exp";
   // Added to the raw density output before the activation (nerfacc ngp.py uses -1).
   double density_bias = -1.0;
+  // Precision of the MLPs' matrix products: "auto" (bf16 where the CPU has native bf16 and
+  // libtorch has oneDNN, else fp32), "bf16" or "fp32" (mixed_precision.h). The master weights,
+  // the density and colour activations (exp, sigmoid) and all outputs stay float32; the hidden
+  // layers' activations are bf16. Resolved when the field is built.
+  std::string precision = "auto";
 
   void Check() const;
 };
@@ -69,6 +75,8 @@ class RadianceField : public torch::nn::Module {
   std::vector<at::Tensor> MlpParameters() const;
 
   const FieldOptions& options() const { return options_; }
+  // What options().precision resolved to on this machine (recorded in results).
+  Precision precision() const { return precision_; }
   const HashGridLayout& layout() const { return layout_; }
 
  private:
@@ -76,8 +84,11 @@ class RadianceField : public torch::nn::Module {
   at::Tensor DensityTrunk(const at::Tensor& unit_positions);
   at::Tensor Activate(const at::Tensor& raw_density) const;
   at::Tensor ColorHead(const at::Tensor& trunk_out, const at::Tensor& sh);
+  // dtype of the MLPs' activations: float32, or bfloat16 on the mixed-precision path.
+  at::ScalarType ComputeType() const;
 
   FieldOptions options_;
+  Precision precision_ = Precision::kFloat32;
   HashGridLayout layout_;
   at::Tensor table_;  // registered as "hash_table"
   std::vector<torch::nn::Linear> density_layers_;

@@ -1,11 +1,14 @@
 // Kernel benchmarks (SPEC 10): fused vs plain-libtorch reference for the hash encoding and the
-// compositing (forward + backward), the field query, and a full render step. Each benchmark
-// prints one JSON line; the speedups are printed after both sides ran.
+// compositing (forward + backward); the MLPs, the field query and a full render step in float32
+// and in bf16 (mixed_precision.h); the GEMM rates behind them. Every benchmark warms up before it
+// is timed (a first iteration page-faults every new buffer in) and reports the median of several
+// repetitions. Each prints one JSON line; the ratios are printed after both sides ran.
 
-#include "core/environment.h"
+#include "core/bench_reporter.h"
 #include "ws_nerf/compositing.h"
 #include "ws_nerf/field.h"
 #include "ws_nerf/hash_encoding.h"
+#include "ws_nerf/mixed_precision.h"
 #include "ws_nerf/renderer.h"
 
 #include <ATen/Parallel.h>
@@ -15,6 +18,7 @@
 #include <cstdio>
 #include <map>
 #include <string>
+#include <vector>
 
 namespace wsnerf {
 namespace {
@@ -85,17 +89,65 @@ void BM_CompositingFwdBwd(benchmark::State& state) {
   Report(state, kSamples);
 }
 
-FieldOptions BenchField() {
+FieldOptions BenchField(Precision precision) {
   FieldOptions o;
   o.encoding = BenchEncoding();
   o.contraction.type = "aabb";
+  o.precision = PrecisionName(precision);
   return o;
+}
+
+Precision PrecisionArg(const benchmark::State& state) {
+  return state.range(0) == 16 ? Precision::kBFloat16 : Precision::kFloat32;
+}
+
+// The GEMM behind the MLPs: [32768,64] x [64,64] (a hidden layer on a 32k-sample chunk).
+void BM_Gemm(benchmark::State& state) {
+  at::manual_seed(0);
+  const at::ScalarType type = PrecisionArg(state) == Precision::kBFloat16 ? at::kBFloat16 : at::kFloat;
+  const int64_t m = 32768, k = 64, n = 64;
+  at::Tensor a = at::randn({m, k}).to(type), b = at::randn({k, n}).to(type);
+  at::Tensor c = at::empty({m, n}, type);
+  for (auto _ : state) {
+    at::mm_out(c, a, b);
+    benchmark::DoNotOptimize(c.data_ptr());
+  }
+  state.counters["gflop_per_s"] =
+      benchmark::Counter(2.0 * m * k * n * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+// The density and colour MLPs of the field alone (its shapes and LinearIn), forward + backward
+// to the weights and the encoding's output, on kSamples samples.
+void BM_MlpFwdBwd(benchmark::State& state) {
+  at::manual_seed(0);
+  const Precision precision = PrecisionArg(state);
+  const FieldOptions o = BenchField(precision);
+  const int64_t in = o.encoding.OutputDim(), sh = o.sh_degree * o.sh_degree;
+  torch::nn::Linear d0(in, o.density_hidden_width), d1(o.density_hidden_width, 1 + o.geo_features);
+  torch::nn::Linear c0(o.geo_features + sh, o.color_hidden_width),
+      c1(o.color_hidden_width, o.color_hidden_width), c2(o.color_hidden_width, 3);
+  at::Tensor x = at::randn({kSamples, in}).requires_grad_(true);
+  at::Tensor dirs = at::randn({kSamples, sh}).to(precision == Precision::kBFloat16 ? at::kBFloat16 : at::kFloat);
+  std::vector<at::Tensor> inputs = {x};
+  for (auto* layer : {&d0, &d1, &c0, &c1, &c2}) {
+    for (const auto& p : (*layer)->parameters()) inputs.push_back(p);
+  }
+  for (auto _ : state) {
+    at::Tensor trunk = LinearIn(precision, at::relu(LinearIn(precision, x, d0)), d1);
+    at::Tensor h = at::cat({trunk.slice(1, 1), dirs}, 1);
+    h = at::relu(LinearIn(precision, at::relu(LinearIn(precision, h, c0)), c1));
+    at::Tensor rgb = at::sigmoid(LinearIn(precision, h, c2).to(at::kFloat));
+    at::Tensor loss = at::exp(trunk.select(1, 0).to(at::kFloat) - 1).sum() + rgb.sum();
+    auto grads = torch::autograd::grad({loss}, inputs);
+    benchmark::DoNotOptimize(grads[0].data_ptr());
+  }
+  Report(state, kSamples);
 }
 
 void BM_FieldQueryFwdBwd(benchmark::State& state) {
   at::manual_seed(0);
-  RadianceField field(BenchField());
-  const int64_t n = state.range(0);
+  RadianceField field(BenchField(PrecisionArg(state)));
+  const int64_t n = state.range(1);
   at::Tensor x = (RaySamplePositions().slice(0, 0, n) * 2 - 1).requires_grad_(true);
   at::Tensor d = at::randn({n, 3});
   for (auto _ : state) {
@@ -113,9 +165,9 @@ void BM_FieldQueryFwdBwd(benchmark::State& state) {
 // the field without occupancy skipping, loss on rgb, backward to parameters and ray origins.
 void BM_RenderFwdBwd(benchmark::State& state) {
   at::manual_seed(0);
-  RadianceField field(BenchField());
-  const int64_t n = state.range(0);
-  const int samples = int(state.range(1));
+  RadianceField field(BenchField(PrecisionArg(state)));
+  const int64_t n = state.range(1);
+  const int samples = int(state.range(2));
   at::Tensor o = (at::rand({n, 3}) * 0.2 - 0.1);
   o.select(1, 2).fill_(-1.0);
   o.requires_grad_(true);
@@ -145,76 +197,103 @@ void BM_RenderFwdBwd(benchmark::State& state) {
       benchmark::Counter(double(n), benchmark::Counter::kIsIterationInvariantRate);
 }
 
-BENCHMARK(BM_HashEncodingFwdBwd<true>)->Name("hash_encoding_fused")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()
-    ->Repetitions(3)->ReportAggregatesOnly(true);
-BENCHMARK(BM_HashEncodingFwdBwd<false>)->Name("hash_encoding_reference")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()
-    ->Repetitions(3)->ReportAggregatesOnly(true);
-BENCHMARK(BM_CompositingFwdBwd<true>)->Name("compositing_fused")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()
-    ->Repetitions(3)->ReportAggregatesOnly(true);
-BENCHMARK(BM_CompositingFwdBwd<false>)->Name("compositing_reference")->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()
-    ->Repetitions(3)->ReportAggregatesOnly(true);
-BENCHMARK(BM_FieldQueryFwdBwd)->Name("field_query")->Arg(kSamples)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
-BENCHMARK(BM_RenderFwdBwd)->Name("render")->Args({4096 * 7, 32})->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+// Precision arguments: 32 = float32 (the old path), 16 = bf16. Warm-up and repetitions come
+// from kTimingDefaults (Google Benchmark's flags, which a user may override).
+void Register(const char* name, void (*fn)(benchmark::State&), std::vector<int64_t> args) {
+  benchmark::internal::Benchmark* b = benchmark::RegisterBenchmark(name, fn);
+  if (!args.empty()) b->Args(args);
+  b->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+}
 
-// Collects the per-benchmark real time per iteration and prints the JSON lines.
-class JsonReporter : public benchmark::ConsoleReporter {
- public:
-  JsonReporter() : ConsoleReporter(OO_Tabular) {}  // no colour codes around the JSON lines
-  void ReportRuns(const std::vector<Run>& runs) override {
-    ConsoleReporter::ReportRuns(runs);
-    for (const Run& run : runs) {
-      // Repeated benchmarks (the fused/reference pairs) report the median of 3 repetitions:
-      // other load on the machine makes single runs noisy.
-      if (run.run_type == Run::RT_Aggregate && run.aggregate_name != "median") continue;
-      const std::string name = run.run_name.function_name;
-      const double seconds = run.GetAdjustedRealTime() / benchmark::GetTimeUnitMultiplier(run.time_unit);
-      const double cpu_seconds = run.GetAdjustedCPUTime() / benchmark::GetTimeUnitMultiplier(run.time_unit);
-      double samples_per_s = 0;
-      auto it = run.counters.find("samples_per_s");
-      if (it != run.counters.end()) samples_per_s = it->second.value;
-      Rates()[name] = samples_per_s;
-      std::string extra = run.run_type == Run::RT_Aggregate ? ",\"statistic\":\"median of 3\"" : "";
-      auto rit = run.counters.find("rays_per_s");
-      if (rit != run.counters.end()) extra = ",\"rays_per_s\":" + std::to_string(rit->second.value);
-      // samples per CPU-second (all threads): robust to other load on the machine.
-      if (cpu_seconds > 0 && seconds > 0) {
-        extra += ",\"samples_per_cpu_s\":" + std::to_string(samples_per_s * seconds / cpu_seconds);
-      }
-      char line[512];
-      std::snprintf(line, sizeof(line),
-                    "{\"bench\":\"%s\",\"seconds_per_iter\":%.6f,\"cpu_seconds_per_iter\":%.6f,"
-                    "\"samples_per_s\":%.1f,\"threads\":%d%s}",
-                    name.c_str(), seconds, cpu_seconds, samples_per_s, at::get_num_threads(),
-                    extra.c_str());
-      GetOutputStream() << line << std::endl;
+void RegisterAll() {
+  Register("gemm_fp32", BM_Gemm, {32});
+  Register("gemm_bf16", BM_Gemm, {16});
+  Register("hash_encoding_fused", BM_HashEncodingFwdBwd<true>, {});
+  Register("hash_encoding_reference", BM_HashEncodingFwdBwd<false>, {});
+  Register("compositing_fused", BM_CompositingFwdBwd<true>, {});
+  Register("compositing_reference", BM_CompositingFwdBwd<false>, {});
+  Register("mlp_fp32", BM_MlpFwdBwd, {32});
+  Register("mlp_bf16", BM_MlpFwdBwd, {16});
+  Register("field_query_fp32", BM_FieldQueryFwdBwd, {32, kSamples});
+  Register("field_query_bf16", BM_FieldQueryFwdBwd, {16, kSamples});
+  Register("render_fp32", BM_RenderFwdBwd, {32, 4096 * 7, 32});
+  Register("render_bf16", BM_RenderFwdBwd, {16, 4096 * 7, 32});
+}
+
+// Warm code only (a cold first iteration of the field query ran at a fifth of its warm speed),
+// and the median of 5 repetitions: other load on a shared machine makes single runs noisy.
+const std::vector<std::string> kTimingDefaults = {
+    "--benchmark_min_warmup_time=0.5", "--benchmark_min_time=0.5",
+    "--benchmark_repetitions=5", "--benchmark_report_aggregates_only=true"};
+
+// Our JSON line per benchmark (the median), and the rates kept for the ratios.
+class KernelReporter : public JsonLineReporter {
+ protected:
+  std::string JsonLine(const Run& run) override {
+    const bool single = run.run_type == Run::RT_Iteration && run.repetitions <= 1;
+    if (!single && (run.run_type != Run::RT_Aggregate || run.aggregate_name != "median")) return "";
+    const std::string name = run.run_name.function_name;
+    const double unit = benchmark::GetTimeUnitMultiplier(run.time_unit);
+    const double seconds = run.GetAdjustedRealTime() / unit;
+    const double cpu_seconds = run.GetAdjustedCPUTime() / unit;
+    std::string line = "{\"bench\":\"" + name + "\",\"seconds_per_iter\":" + Fixed(seconds, 6) +
+                       ",\"cpu_seconds_per_iter\":" + Fixed(cpu_seconds, 6);
+    for (const char* key : {"samples_per_s", "rays_per_s", "gflop_per_s"}) {
+      auto it = run.counters.find(key);
+      if (it == run.counters.end()) continue;
+      Rates()[name] = it->second.value;
+      line += std::string(",\"") + key + "\":" + Fixed(it->second.value, 1);
     }
+    // samples per CPU-second (all threads): robust to other load on the machine.
+    auto it = run.counters.find("samples_per_s");
+    if (it != run.counters.end() && cpu_seconds > 0) {
+      line += ",\"samples_per_cpu_s\":" + Fixed(it->second.value * seconds / cpu_seconds, 1);
+    }
+    line += ",\"threads\":" + std::to_string(at::get_num_threads()) +
+            ",\"statistic\":\"" +
+            (single ? std::string("one run") : "median of " + std::to_string(run.repetitions)) +
+            "\"}";
+    return line;
+  }
+
+ private:
+  static std::string Fixed(double v, int digits) {
+    char buffer[64];
+    std::snprintf(buffer, sizeof(buffer), "%.*f", digits, v);
+    return buffer;
   }
 };
 
-void PrintSpeedup(const std::string& what, double bar) {
+// {"bench":"<name>","<a>":..,"<b>":..,"ratio":a/b[,"bar":..,"meets_bar":..]} once both ran.
+void PrintRatio(std::FILE* out, const std::string& name, const std::string& a,
+                const std::string& b, double bar) {
   auto& r = Rates();
-  const std::string fused = what + "_fused", ref = what + "_reference";
-  if (!r.count(fused) || !r.count(ref) || r[ref] <= 0) return;
-  const double speedup = r[fused] / r[ref];
-  std::printf("{\"bench\":\"%s_speedup\",\"fused_samples_per_s\":%.1f,\"reference_samples_per_s\":%.1f,"
-              "\"speedup\":%.2f,\"bar\":%.1f,\"meets_bar\":%s}\n",
-              what.c_str(), r[fused], r[ref], speedup, bar, speedup >= bar ? "true" : "false");
+  if (!r.count(a) || !r.count(b) || r[b] <= 0) return;
+  const double ratio = r[a] / r[b];
+  std::fprintf(out, "{\"bench\":\"%s\",\"%s\":%.1f,\"%s\":%.1f,\"ratio\":%.2f", name.c_str(), a.c_str(),
+              r[a], b.c_str(), r[b], ratio);
+  if (bar > 0) std::fprintf(out, ",\"bar\":%.1f,\"meets_bar\":%s", bar, ratio >= bar ? "true" : "false");
+  std::fprintf(out, "}\n");
 }
 
 }  // namespace
 }  // namespace wsnerf
 
 int main(int argc, char** argv) {
-  // The process settings of `wsnerf` itself (quiet thread pools, all cores, no mmap churn), so
-  // that both sides of each comparison run as they would in training.
-  wsnerf::ReexecWithQuietThreadPools(argv);
-  wsnerf::ConfigureProcess();
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  wsnerf::JsonReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  wsnerf::PrintSpeedup("hash_encoding", 20.0);
-  wsnerf::PrintSpeedup("compositing", 5.0);
-  benchmark::Shutdown();
+  wsnerf::RegisterAll();
+  wsnerf::KernelReporter reporter;
+  const int code = wsnerf::RunBenchmarks(argc, argv, reporter, wsnerf::kTimingDefaults);
+  if (code != 0) return code;
+  std::FILE* out = reporter.lines();
+  std::fprintf(out, "{\"bench\":\"bf16\",\"precision_auto\":\"%s\",\"cpu_native_bf16\":%s,\"onednn\":%s}\n",
+              wsnerf::PrecisionName(wsnerf::ResolvePrecision("auto")).c_str(),
+              wsnerf::CpuHasNativeBf16() ? "true" : "false", wsnerf::HasOneDnn() ? "true" : "false");
+  wsnerf::PrintRatio(out, "hash_encoding_speedup", "hash_encoding_fused", "hash_encoding_reference", 20.0);
+  wsnerf::PrintRatio(out, "compositing_speedup", "compositing_fused", "compositing_reference", 5.0);
+  wsnerf::PrintRatio(out, "gemm_bf16_speedup", "gemm_bf16", "gemm_fp32", 0);
+  wsnerf::PrintRatio(out, "mlp_bf16_speedup", "mlp_bf16", "mlp_fp32", 0);
+  // Issue 11's target: the field query at least 2x the float32 path where bf16 is available.
+  wsnerf::PrintRatio(out, "field_query_bf16_speedup", "field_query_bf16", "field_query_fp32", 2.0);
+  wsnerf::PrintRatio(out, "render_bf16_speedup", "render_bf16", "render_fp32", 0);
   return 0;
 }

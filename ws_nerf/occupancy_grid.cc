@@ -76,6 +76,16 @@ void OccupancyGrid::Update(RadianceField& field, int64_t step, double step_size)
 
 void OccupancyGrid::RefreshBinary() {
   const double mean = values_.mean().item<double>();
+  const double lo = values_.min().item<double>(), hi = values_.max().item<double>();
+  // A grid without structure (an untrained field: the same opacity everywhere up to rounding,
+  // tables ~1e-4 in float32, adjacent bf16 levels of the raw density, <= 0.4%, on the bf16 path)
+  // is no evidence of empty space: keep every cell. Without this the rule below would mark a
+  // uniform grid below the threshold empty (or split it at a rounding step), and the field
+  // would never receive a sample there. (A grid of zeros is empty space, evidence enough.)
+  if (hi > 0 && hi - lo <= 1e-2 * hi) {
+    binary_ = at::ones_like(values_, at::kByte);
+    return;
+  }
   binary_ = (values_ > std::min(mean, options_.threshold)).to(at::kByte);
 }
 

@@ -2,8 +2,9 @@
 // Occupancy grid for empty-space skipping (nerfacc OccGridEstimator semantics, one level): a
 // res^3 grid over the contracted unit cube holding an EMA-max of the opacity sigma * step_size
 // evaluated at jittered points in each cell; a cell is occupied when its value exceeds
-// min(mean of all cells, threshold). Updated every `update_every` steps: all cells during
-// warm-up, then a random quarter of the cells plus the occupied ones.
+// min(mean of all cells, threshold), and every cell while the grid has no structure (all values
+// equal up to 1% relative: an untrained field). Updated every `update_every` steps: all cells
+// during warm-up, then a random quarter of the cells plus the occupied ones.
 
 #include <ATen/ATen.h>
 

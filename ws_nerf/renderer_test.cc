@@ -68,6 +68,9 @@ TEST(Renderer, OriginGradientMatchesFiniteDifference) {
   fo.encoding.num_levels = 3;    // coarse cells: the differences rarely cross a cell face
   fo.encoding.base_resolution = 4;
   fo.encoding.max_resolution = 16;
+  // Float32: a central difference over 1e-3 of a bf16 function measures its rounding (bf16 is
+  // checked against float32 in mixed_precision_test.cc).
+  fo.precision = "fp32";
   RadianceField field(fo);
   Rays rays = GridRays(3);
   // Off the symmetric grid: x = 0 or +-0.8 lands exactly on cell faces of these levels.
@@ -157,6 +160,35 @@ TEST(OccupancyGrid, ThresholdRuleAndUpdate) {
   EXPECT_TRUE(grid.UpdateEveryNSteps(dense, 32, 0.01));
   EXPECT_EQ(grid.OccupiedFraction(), 1.0);
   EXPECT_THROW(grid.SetValues(at::zeros({7})), UserError);
+}
+
+// nerfacc's rule marks cells above min(mean, threshold) occupied; a grid without structure (an
+// untrained field) must stay occupied even below the threshold, or no sample would ever reach
+// the field.
+TEST(OccupancyGrid, GridWithoutStructureStaysOccupied) {
+  OccupancyGridOptions go;
+  go.resolution = 8;
+  go.threshold = 0.05;
+  OccupancyGrid grid(go);
+  grid.SetValues(at::full({512}, 0.02f));
+  EXPECT_EQ(grid.OccupiedFraction(), 1.0);
+  // Rounding-level differences (0.5%, as adjacent bf16 levels of the raw density) are no structure.
+  at::Tensor r = at::full({512}, 0.02f);
+  r.slice(0, 0, 100).fill_(0.0201f);
+  grid.SetValues(r);
+  EXPECT_EQ(grid.OccupiedFraction(), 1.0);
+  // Structure: half the cells at 0.03, half at 0.01 -> mean 0.02 < threshold -> the dense half.
+  at::Tensor v = at::full({512}, 0.01f);
+  v.slice(0, 0, 256).fill_(0.03f);
+  grid.SetValues(v);
+  EXPECT_NEAR(grid.OccupiedFraction(), 0.5, 1e-9);
+  // An untrained field (tables ~1e-4: the same density everywhere up to 1e-4 relative) whose
+  // opacity (0.37 * 0.1) lies below the threshold.
+  at::manual_seed(18);
+  RadianceField field(TinyField());
+  grid.Update(field, 0, 0.1);
+  EXPECT_LT(grid.values().max().item<double>(), go.threshold);
+  EXPECT_EQ(grid.OccupiedFraction(), 1.0);
 }
 
 // The field learns a simple scene: an emissive plane whose colour varies smoothly in x and y,

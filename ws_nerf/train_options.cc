@@ -97,6 +97,7 @@ Json TrainerOptionsToJson(const TrainerOptions& o) {
           {"sampler",
            {{"patch_size", o.sampler.patch_size}, {"num_patches", o.sampler.num_patches}}},
           {"field", field},
+          {"precision", o.field.precision},
           {"render", render},
           {"occupancy", occupancy},
           {"use_occupancy", o.use_occupancy},
@@ -188,6 +189,7 @@ void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOpt
     x.Read("update_every", &o->occupancy.update_every);
     x.Finish();
   }
+  r.Read("precision", &o->field.precision);
   r.Read("use_occupancy", &o->use_occupancy);
   r.Read("auto_bounds", &o->auto_bounds);
   r.Read("eval_samples_per_ray", &o->eval_samples_per_ray);

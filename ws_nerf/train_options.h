@@ -20,6 +20,8 @@ struct TrainerOptions {
   int64_t iterations = 2000;
   // Rays per step as patches.
   PatchSamplerOptions sampler;
+  // The radiance field. Its `precision` ("auto" | "bf16" | "fp32", mixed_precision.h) is the
+  // top-level JSON key "precision" (`--set trainer.precision=fp32`): a property of the whole run.
   FieldOptions field;
   // Sampling along rays. near/far are taken from the scene when auto_bounds is true.
   RenderOptions render;
