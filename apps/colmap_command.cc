@@ -33,6 +33,9 @@ int RunColmapCommand(int argc, char** argv) {
                  "Output folder (default: the scene folder if it has no poses yet, else DIR/colmap_<mode>)");
   app.add_option("--workspace", options.workspace, "COLMAP workspace (default DIR/colmap_work)");
   app.add_option("--threads", options.num_threads, "COLMAP threads (-1 = all)")->capture_default_str();
+  app.add_option("--mapper-attempts", options.mapper_attempts,
+                 "Run the mapper again with the next seed while views stay unregistered, up to N times")
+      ->capture_default_str();
   app.add_flag("--no-nv", [&](int64_t) { options.include_nv = false; },
                "Mode blurry: do not register the sharp nv/ views");
   app.add_flag("--gpu", options.use_gpu, "Let COLMAP use its GPU SIFT");
@@ -58,6 +61,7 @@ int RunColmapCommand(int argc, char** argv) {
            {"mode", options.mode},
            {"images", result.image_names},
            {"registered", result.registered},
+           {"mapper_attempts", result.mapper_attempts},
            {"failed", result.failed},
            {"output_dir", result.output_dir},
            {"seconds", result.seconds}};

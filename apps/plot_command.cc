@@ -5,6 +5,7 @@
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "reports/plot.h"
+#include "reports/reward_signal.h"
 
 namespace wsnerf {
 
@@ -37,6 +38,12 @@ int RunPlotCommand(int argc, char** argv) {
     for (const std::string& panel : result.panels) panels += (panels.empty() ? "" : ", ") + panel;
     std::printf("wrote %s: %zu panel(s): %s\n", result.path.c_str(), result.panels.size(),
                 panels.c_str());
+    const RewardSignal signal = MeasureRewardSignal(ReadTelemetrySeries(run + "/telemetry.jsonl"));
+    if (signal.pairs() > 0) {
+      std::printf("reward signal: %d pairs of consecutive steps with ctrl_quality and probe_psnr: "
+                  "correlation of their changes %.3f, same sign %.0f%%\n",
+                  signal.pairs(), signal.correlation, 100 * signal.sign_agreement);
+    }
     return kExitOk;
   });
 }

@@ -8,6 +8,8 @@
 // spread. We require ATE < 12% of the spread (measured: ~7%) and a mean rotation error below
 // 1 degree (measured: ~0.3); a broken convention (axes, quaternion order, LLFF columns, hold
 // order) gives errors of the order of the spread itself and tens of degrees.
+// COLMAP's threaded mapper is not deterministic: once in CI it registered 3 of 34 sharp views;
+// RunColmap reruns it with the next seed while views are missing (mapper_attempts, printed).
 // Blurry views (RSBlur noise + motion blur) are reported; they must register and stay below 30%
 // of the spread (measured: ~14%, all 34 registered).
 
@@ -57,10 +59,10 @@ TEST(ColmapE2e, SharpViewsRegisterAccuratelyAndBlurryOnesAreReported) {
   ColmapRunResult rs = RunColmap(dir, sharp);
   EXPECT_TRUE(rs.failed.empty()) << rs.failed.size() << " sharp views did not register";
   GtComparison cs = CompareToGroundTruth(rs.scene, gt);
-  std::printf("{\"colmap_e2e\":\"sharp\",\"registered\":%zu,\"of\":%zu,\"ate\":%.6g,\"ate_rel\":%.4g,"
-              "\"rot_deg\":%.4g,\"spread\":%.4g}\n",
-              rs.registered.size(), rs.image_names.size(), cs.all.ate_rmse, cs.all.ate_rmse / spread,
-              cs.all.rotation_mean_deg, spread);
+  std::printf("{\"colmap_e2e\":\"sharp\",\"registered\":%zu,\"of\":%zu,\"mapper_attempts\":%d,"
+              "\"ate\":%.6g,\"ate_rel\":%.4g,\"rot_deg\":%.4g,\"spread\":%.4g}\n",
+              rs.registered.size(), rs.image_names.size(), rs.mapper_attempts, cs.all.ate_rmse,
+              cs.all.ate_rmse / spread, cs.all.rotation_mean_deg, spread);
   EXPECT_LT(cs.all.ate_rmse, 0.12 * spread);
   EXPECT_LT(cs.all.rotation_mean_deg, 1.0);
   EXPECT_TRUE(rs.wrote_pose_files);

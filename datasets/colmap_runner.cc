@@ -112,6 +112,7 @@ void ColmapRunOptions::Check() const {
   WSNERF_USER_CHECK(camera_model == "SIMPLE_PINHOLE" || camera_model == "PINHOLE",
                     "colmap: camera model must be SIMPLE_PINHOLE or PINHOLE (got '", camera_model, "')");
   WSNERF_USER_CHECK(!colmap_exe.empty(), "colmap: empty program name");
+  WSNERF_USER_CHECK(mapper_attempts >= 1, "colmap: mapper_attempts must be >= 1 (got ", mapper_attempts, ")");
 }
 
 ColmapRunResult RunColmap(const std::string& dir, const ColmapRunOptions& options) {
@@ -191,17 +192,33 @@ ColmapRunResult RunColmap(const std::string& dir, const ColmapRunOptions& option
   LogInfo("colmap: exhaustive_matcher");
   run("exhaustive_matcher", match);
   // Mapper settings of LLFF's imgs2poses (used by DeepDeblurRF).
-  std::string mapper = "--database_path " + db + " --image_path " + images + " --output_path " +
-                       ShellQuote(work + "/sparse") +
-                       " --Mapper.min_num_matches 16 --Mapper.tri_min_angle 1.5"
-                       " --Mapper.init_min_tri_angle 4 --Mapper.multiple_models 0";
-  if (options.num_threads > 0) mapper += " --Mapper.num_threads " + std::to_string(options.num_threads);
-  LogInfo("colmap: mapper");
-  run("mapper", mapper);
-
-  result.sparse_dir = LargestModel(work + "/sparse");
+  const std::string mapper = "--database_path " + db + " --image_path " + images +
+                             " --Mapper.min_num_matches 16 --Mapper.tri_min_angle 1.5"
+                             " --Mapper.init_min_tri_angle 4 --Mapper.multiple_models 0" +
+                             (options.num_threads > 0 ? " --Mapper.num_threads " + std::to_string(options.num_threads)
+                                                      : std::string());
+  size_t best_count = 0;
+  for (int attempt = 0; attempt < options.mapper_attempts && best_count < sources.size(); ++attempt) {
+    const std::string output = work + "/sparse/try" + std::to_string(attempt);
+    CreateDirectories(output);
+    if (attempt == 0) {
+      LogInfo("colmap: mapper");
+    } else {
+      LogInfo("colmap: mapper again (attempt {}, seed {}): {} of {} views registered so far", attempt + 1, attempt,
+              best_count, sources.size());
+    }
+    run("mapper", mapper + " --random_seed " + std::to_string(attempt) + " --output_path " + ShellQuote(output));
+    result.mapper_attempts = attempt + 1;
+    const std::string largest = LargestModel(output);
+    if (largest.empty()) continue;
+    const size_t count = ReadColmapModel(largest).images.size();
+    if (count > best_count) {
+      best_count = count;
+      result.sparse_dir = largest;
+    }
+  }
   WSNERF_USER_CHECK(!result.sparse_dir.empty(), "colmap: the mapper produced no model for ", dir,
-                    " (too few matches?); see ", log);
+                    " in ", options.mapper_attempts, " attempts (too few matches?); see ", log);
   ColmapModel model = ReadColmapModel(result.sparse_dir);
   std::map<std::string, const ColmapImage*> registered;
   for (const auto& [id, im] : model.images) registered[Stem(im.name)] = &im;

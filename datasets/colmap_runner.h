@@ -41,6 +41,10 @@ struct ColmapRunOptions {
   bool use_gpu = false;
   int num_threads = -1;               // -1 = colmap default
   int max_image_size = 0;             // 0 = colmap default
+  // COLMAP's multi-threaded mapper is not deterministic: the same images sometimes give a model
+  // of 3 views instead of 34 (seen in CI). While views stay unregistered the mapper runs again
+  // with the next --random_seed, up to this many times, and the largest model is kept.
+  int mapper_attempts = 3;
   std::string workspace;              // default DIR/colmap_work
   // Where sparse/0, poses_bounds.npy and transforms.json go. Empty: the scene folder when it has
   // no pose file yet, else DIR/colmap_<mode>/ (so that a generated scene's exact poses are
@@ -58,6 +62,7 @@ struct ColmapRunResult {
   std::vector<std::string> failed;           // names that did not
   Scene scene;                               // registered views only, estimated poses
   std::string sparse_dir;                    // model that was read
+  int mapper_attempts = 0;                   // mapper runs it took (see ColmapRunOptions)
   std::string output_dir;                    // where the outputs went (empty: not written)
   bool wrote_pose_files = false;             // poses_bounds/transforms need every view registered
   double seconds = 0;

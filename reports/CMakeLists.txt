@@ -18,11 +18,11 @@ endif()
 if(_wsnerf_plot_missing)
   message(STATUS "${_wsnerf_plot_missing} not found: `wsnerf plot` is not built")
 else()
-  wsnerf_library(wsnerf_plot SOURCES plot.cc DEPS wsnerf_core PRIVATE_DEPS PkgConfig::PLPLOT)
+  wsnerf_library(wsnerf_plot SOURCES plot.cc reward_signal.cc DEPS wsnerf_core PRIVATE_DEPS PkgConfig::PLPLOT)
   # Whoever links the reports gets the plots (and WSNERF_HAVE_PLOT for the subcommand table).
   target_compile_definitions(wsnerf_plot INTERFACE WSNERF_HAVE_PLOT)
   target_link_libraries(wsnerf_reports PUBLIC wsnerf_plot)
-  wsnerf_test(wsnerf_plot_test SOURCES plot_test.cc DEPS wsnerf_plot ${OpenCV_LIBS} LABELS unit)
+  wsnerf_test(wsnerf_plot_test SOURCES plot_test.cc reward_signal_test.cc DEPS wsnerf_plot ${OpenCV_LIBS} LABELS unit)
 endif()
 
 wsnerf_test(wsnerf_reports_test
