@@ -1,6 +1,7 @@
 // End-to-end checks of the wsnerf executable's command-line contract (SPEC section 9).
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <string>
@@ -82,7 +83,8 @@ TEST(WsnerfCliTest, EverySubcommandHasHelp) {
   const Result list = RunWsnerf("help");
   int listed = 0;
   for (const char* name : {"version", "generate", "colmap", "niqe-fit", "train-deblur", "train",
-                           "render", "eval", "bench", "tables", "plot", "models", "quick"}) {
+                           "render", "eval", "bench", "tables", "regress", "plot", "models",
+                           "quick"}) {
     if (list.output.find("  " + std::string(name) + " ") == std::string::npos) continue;
     ++listed;
     Result r = RunWsnerf(std::string(name) + " --help");
@@ -91,6 +93,30 @@ TEST(WsnerfCliTest, EverySubcommandHasHelp) {
     EXPECT_EQ(RunWsnerf(std::string(name) + " --no-such-option").exit_code, 2) << name;
   }
   EXPECT_GE(listed, 3);
+}
+
+// The reported bug: the array tasks of `bench --data-root DATA --slurm` lost DATA and failed
+// with "dataset 'motion': folder does not exist". Run a task's command by hand, as a user would.
+TEST(WsnerfCliTest, SlurmArrayTaskFindsTheDataRootFromAnotherFolder) {
+  if (RunWsnerf("help").output.find("  bench ") == std::string::npos) GTEST_SKIP() << "no bench";
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("wsnerf_cli_slurm_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  for (const char* s : {"motion/test/scene000", "real/test/scene000"})
+    fs::create_directories(dir / "data dir" / s);
+  const std::string matrix = std::string(WSNERF_SOURCE_DIR) + "/configs/matrices/tiny.json";
+  Result r = RunWsnerf("bench " + matrix + " --data-root '" + (dir / "data dir").string() +
+                       "' --runs '" + (dir / "runs").string() + "' --slurm");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const fs::path slurm = dir / "runs" / "tiny" / "slurm";
+  ASSERT_TRUE(fs::exists(slurm / "array.sbatch")) << r.output;
+  // Task 3 of 4 (nerf on the real split), started from / without --data-root.
+  r = wsnerf::testing::RunCommand("cd / && SLURM_ARRAY_TASK_ID=3 bash '" +
+                                  (slurm / "array.sbatch").string() + "' --dry-run");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("4 jobs, 0 done, 1 to run"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("does not exist"), std::string::npos) << r.output;
+  fs::remove_all(dir);
 }
 
 TEST(WsnerfCliTest, ModelsRejectsAMissingFolder) {

@@ -38,6 +38,8 @@ const std::vector<Command>& Commands() {
       {"bench", "Run a matrix of jobs (skips done ones; --jobs N locally, --slurm for clusters)",
        RunBenchCommand},
       {"tables", "Render Table I/II (md, tex, csv) from run directories", RunTablesCommand},
+      {"regress", "Compare runs with a committed baseline per metric and cell (exit 1 if worse)",
+       RunRegressCommand},
 #endif
 #ifdef WSNERF_HAVE_PLOT
       {"plot", "Plot a run's telemetry.jsonl against step into a PNG (PLplot)", RunPlotCommand},

@@ -27,6 +27,7 @@ int RunRenderCommand(int argc, char** argv);
 int RunEvalCommand(int argc, char** argv);
 int RunBenchCommand(int argc, char** argv);
 int RunTablesCommand(int argc, char** argv);
+int RunRegressCommand(int argc, char** argv);
 int RunModelsCommand(int argc, char** argv);
 int RunQuickCommand(int argc, char** argv);
 int RunTrainDeblurCommand(int argc, char** argv);

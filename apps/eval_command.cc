@@ -18,7 +18,8 @@ namespace wsnerf {
 
 int RunEvalCommand(int argc, char** argv) {
   CLI::App app("Evaluate renders against ground truth with the metric conventions of a protocol "
-               "(pairs files by stem; LPIPS/ARNIQA/NIQE are 'absent' without their weights)",
+               "(pairs files by stem; LPIPS/ARNIQA are 'absent' without their weights; NIQE uses the "
+               "official model shipped with wsnerf unless --niqe-model/--models names another)",
                argv[0]);
   std::string pred_dir, gt_dir, protocol = "blurrf", out, models;
   std::string niqe_gray = "rgb2gray", arniqa_downscale = "bilinear";
@@ -42,7 +43,8 @@ int RunEvalCommand(int argc, char** argv) {
   app.add_option("--arniqa", resources.arniqa_path,
                  "ARNIQA encoder .onnx (its <stem>.regressor.json must sit beside it)");
   app.add_option("--niqe-model", resources.niqe_model_path,
-                 "NIQE pristine model: official modelparameters.mat or a niqe-fit .json");
+                 "NIQE pristine model: official modelparameters.mat or a niqe-fit .json "
+                 "(default: --models' niqe_modelparameters.mat, else the shipped official one)");
   app.add_option("--niqe-gray", niqe_gray, "NIQE gray conversion: rgb2gray | ycbcr")
       ->capture_default_str();
   app.add_option("--arniqa-downscale", arniqa_downscale, "ARNIQA half scale: bilinear | bicubic")

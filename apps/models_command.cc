@@ -6,6 +6,9 @@
 #include "core/error.h"
 #include "core/sha256.h"
 #include "core/weights.h"
+#ifdef WSNERF_HAVE_METRICS
+#include "metrics/niqe_bundled_model.h"
+#endif
 
 namespace wsnerf {
 
@@ -27,6 +30,12 @@ int RunModelsCommand(int argc, char** argv) {
       std::printf("  %-28s %-8s %s\n    %s\n", weight.file_name, path ? "found" : "absent",
                   path ? Sha256File(*path).c_str() : "", weight.used_by);
     }
+#ifdef WSNERF_HAVE_METRICS
+    // NIQE needs no learned weights: its official pristine model ships with the sources.
+    const auto niqe = BundledNiqeModelPath();
+    std::printf("  NIQE without niqe_modelparameters.mat here: %s\n",
+                niqe ? ("the shipped official model " + *niqe).c_str() : "absent (not shipped)");
+#endif
     std::printf("Make these files with tools/export_weights.py (see tools/README.md).\n");
     return kExitOk;
   });

@@ -1,9 +1,15 @@
 wsnerf_library(wsnerf_metrics
   SOURCES
-    arniqa.cc image_set.cc lpips.cc metric_registry.cc niqe.cc onnx_nriqa.cc probe_quality.cc
-    protocol.cc psnr.cc ssim.cc
+    arniqa.cc image_set.cc lpips.cc metric_registry.cc niqe.cc niqe_bundled_model.cc
+    onnx_nriqa.cc probe_quality.cc protocol.cc psnr.cc ssim.cc
   DEPS
     wsnerf_core ${OpenCV_LIBS} Eigen3::Eigen)
+# The official NIQE pristine model ships in data/ (with its NOTICE): NIQE is computed by default.
+# One source file knows the path (the others keep their precompiled header).
+set_source_files_properties(niqe_bundled_model.cc PROPERTIES
+    SKIP_PRECOMPILE_HEADERS ON
+    COMPILE_DEFINITIONS
+      "WSNERF_BUNDLED_NIQE_MODEL=\"${CMAKE_CURRENT_SOURCE_DIR}/data/niqe_modelparameters.mat\"")
 
 # Small, hand-checkable cases of every stage.
 wsnerf_test(wsnerf_metrics_test

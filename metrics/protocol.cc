@@ -11,6 +11,7 @@
 #include "core/weights.h"
 #include "metrics/lpips.h"
 #include "metrics/metric_registry.h"
+#include "metrics/niqe_bundled_model.h"
 #include "metrics/onnx_nriqa.h"
 #include "metrics/psnr.h"
 #include "metrics/ssim.h"
@@ -115,10 +116,13 @@ MetricEvaluator::MetricEvaluator(const Protocol& protocol, const MetricResources
       }
       record = WeightsRecord(path);
     } else if (metric == "niqe") {
-      const auto path = Resolve(resources.niqe_model_path, resources.models_dir, info.weight_file,
-                                "NIQE model");
+      auto path = Resolve(resources.niqe_model_path, resources.models_dir, info.weight_file,
+                          "NIQE model");
+      const bool bundled = !path && resources.use_bundled_niqe;
+      if (bundled) path = BundledNiqeModelPath();
       if (path) models_->niqe = ReadNiqeModel(*path);
       record = WeightsRecord(path);
+      if (path && bundled) record["bundled"] = true;
     } else if (metric == "arniqa") {
       const auto path =
           Resolve(resources.arniqa_path, resources.models_dir, info.weight_file, "ARNIQA encoder");

@@ -49,8 +49,11 @@ struct MetricResources {
   std::string lpips_vgg_path;   // default models_dir/lpips_vgg.safetensors
   std::string arniqa_path;      // default models_dir/arniqa_koniq.onnx (+ .regressor.json)
   // NIQE pristine model (.mat of the official release or our .json): default
-  // models_dir/niqe_modelparameters.mat, else absent.
+  // models_dir/niqe_modelparameters.mat, else the official model shipped in metrics/data/
+  // (metrics/niqe_bundled_model.h), else absent.
   std::string niqe_model_path;
+  // false: without niqe_model_path or a models_dir file, NIQE is absent (the earlier behaviour).
+  bool use_bundled_niqe = true;
   NiqeOptions niqe;
   ArniqaOptions arniqa;
   void Check() const;

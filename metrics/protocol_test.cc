@@ -2,11 +2,18 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/safetensors.h"
+#include "core/sha256.h"
 #include "core/testing.h"
 #include "metrics/lpips.h"
 #include "metrics/metric_registry.h"
+#include "metrics/niqe_bundled_model.h"
 #include "metrics/psnr.h"
 #include "metrics/ssim.h"
 
@@ -109,13 +116,54 @@ TEST(Protocol, RealNeedsNoReferenceAndSummaryAverages) {
 }
 
 TEST(Protocol, AbsentMeanIsAbsentInJson) {
-  MetricEvaluator ev("real", MetricResources{});
+  MetricResources none;
+  none.use_bundled_niqe = false;
+  MetricEvaluator ev("real", none);
   EvaluationSummary summary(ev);
   summary.Add("a", ev.Evaluate(MakeImage(at::rand({100, 100, 3})), nullptr));
   const Json j = summary.ToJson();
   EXPECT_EQ(j["mean"]["niqe"], "absent");
   EXPECT_EQ(j["per_image"]["a"]["arniqa"], "absent");
   EXPECT_NE(summary.Table().find("absent"), std::string::npos);
+}
+
+// NIQE needs no learned weights: with no model named, the official one shipped in metrics/data/
+// is used and recorded with its sha256; ARNIQA stays absent without its weights.
+TEST(Protocol, NiqeUsesTheShippedOfficialModelWhenNoneIsNamed) {
+  const auto shipped = BundledNiqeModelPath();
+  ASSERT_TRUE(shipped.has_value()) << "metrics/data/niqe_modelparameters.mat is missing";
+  EXPECT_EQ(Sha256File(*shipped), kBundledNiqeModelSha256);
+  MetricEvaluator ev("real", MetricResources{});
+  at::manual_seed(4);
+  const Image im = MakeImage(at::rand({96, 128, 3}));  // the tiny preset's size: one block
+  const ImageMetrics m = ev.Evaluate(im, nullptr);
+  ASSERT_TRUE(m.at("niqe").has_value());
+  EXPECT_TRUE(std::isfinite(*m.at("niqe")));
+  EXPECT_FALSE(m.at("arniqa").has_value());
+  const Json w = ev.WeightsJson();
+  EXPECT_EQ(w["niqe"]["sha256"], kBundledNiqeModelSha256) << w;
+  EXPECT_EQ(w["niqe"]["bundled"], true);
+  EXPECT_EQ(w["arniqa"], "absent");
+  // The same numbers as the reference copy named explicitly.
+  MetricResources named;
+  named.niqe_model_path = testing::SharedData("niqe/modelparameters.mat");
+  MetricEvaluator explicit_ev("real", named);
+  EXPECT_DOUBLE_EQ(*explicit_ev.Evaluate(im, nullptr).at("niqe"), *m.at("niqe"));
+  EXPECT_FALSE(explicit_ev.WeightsJson()["niqe"].contains("bundled"));
+  // An explicit model overrides the shipped one.
+  const std::string dir = testing::MakeTempDir("protocol_niqe");
+  NiqeModel other = ReadNiqeModel(*shipped);
+  other.mu *= 1.5;
+  WriteNiqeModelJson(dir + "/other.json", other, Json::object());
+  named.niqe_model_path = dir + "/other.json";
+  const double with_other = *MetricEvaluator("real", named).Evaluate(im, nullptr).at("niqe");
+  EXPECT_GT(std::abs(with_other - *m.at("niqe")), 1e-3);
+  // A relocated copy that is not the official model is refused, not used.
+  WriteFileAtomic(dir + "/fake.mat", "not a model");
+  setenv("WSNERF_NIQE_MODEL", (dir + "/fake.mat").c_str(), 1);
+  EXPECT_THROW(MetricEvaluator("real", MetricResources{}), FileError);
+  unsetenv("WSNERF_NIQE_MODEL");
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -1,5 +1,5 @@
 wsnerf_library(wsnerf_reports
-  SOURCES matrix.cc result_store.cc runner.cc tables.cc
+  SOURCES matrix.cc regress.cc result_store.cc runner.cc significance.cc tables.cc
   DEPS wsnerf_core wsnerf_methods fmt::fmt)
 
 # Telemetry plots (`wsnerf plot`) draw with PLplot: libplplot-dev to build, plplot-driver-cairo
@@ -26,12 +26,13 @@ else()
 endif()
 
 wsnerf_test(wsnerf_reports_test
-  SOURCES matrix_test.cc tables_test.cc
+  SOURCES matrix_test.cc regress_test.cc significance_test.cc tables_test.cc
   DEPS wsnerf_reports
   LABELS unit)
 
+# regress_e2e_test: the tiny matrix against configs/baselines/tiny.json (~3 min on 2 cores).
 wsnerf_test(wsnerf_reports_e2e_test
-  SOURCES quick_e2e_test.cc
+  SOURCES quick_e2e_test.cc regress_e2e_test.cc
   DEPS wsnerf_core
   LABELS e2e
   TIMEOUT 900)

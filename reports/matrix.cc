@@ -77,6 +77,23 @@ MatrixSpec ReadMatrixFile(const std::string& path, const std::string& data_root)
                      data_root.empty() ? fs::path(path).parent_path().string() : data_root);
 }
 
+Json MatrixToJson(const MatrixSpec& spec) {
+  Json j = {{"name", spec.name},       {"preset", spec.preset},       {"methods", spec.methods},
+            {"seeds", spec.seeds},     {"overrides", spec.overrides}, {"protocol", spec.protocol},
+            {"datasets", Json::array()}};
+  for (const MatrixDataset& d : spec.datasets) {
+    Json dataset = {{"name", d.name}, {"root", d.root}};
+    if (!d.scenes.empty()) dataset["scenes"] = d.scenes;
+    if (!d.methods.empty()) dataset["methods"] = d.methods;
+    j["datasets"].push_back(dataset);
+  }
+  if (!spec.method_overrides.empty()) {
+    j["method_overrides"] = Json::object();
+    for (const auto& [method, list] : spec.method_overrides) j["method_overrides"][method] = list;
+  }
+  return j;
+}
+
 std::vector<Job> ResolveJobs(const MatrixSpec& spec, const std::string& runs_root) {
   spec.Check();
   std::vector<Job> jobs;
@@ -119,6 +136,21 @@ std::vector<Job> ResolveJobs(const MatrixSpec& spec, const std::string& runs_roo
     }
   }
   return jobs;
+}
+
+MatrixSpec FreezeMatrix(const MatrixSpec& spec) {
+  MatrixSpec frozen = spec;
+  for (MatrixDataset& dataset : frozen.datasets) {
+    std::vector<std::string> scenes;
+    MatrixSpec one = spec;
+    one.datasets = {dataset};
+    for (const Job& job : ResolveJobs(one, "runs"))
+      if (std::find(scenes.begin(), scenes.end(), job.scene) == scenes.end())
+        scenes.push_back(job.scene);
+    dataset.scenes = scenes;
+    dataset.root = fs::absolute(dataset.root).lexically_normal().string();
+  }
+  return frozen;
 }
 
 }  // namespace wsnerf

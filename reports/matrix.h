@@ -36,6 +36,8 @@ struct MatrixSpec {
 MatrixSpec ParseMatrix(const Json& json, const std::string& source, const std::string& base_dir);
 // Relative dataset roots resolve against data_root, or against the file's folder when empty.
 MatrixSpec ReadMatrixFile(const std::string& path, const std::string& data_root = "");
+// The spec as a matrix file that ParseMatrix reads back to the same spec.
+Json MatrixToJson(const MatrixSpec& spec);
 
 struct Job {
   std::string dataset, scene, method;
@@ -48,5 +50,10 @@ struct Job {
 // Every job of the matrix in a stable order (dataset, scene, method, seed). Scene folders must
 // exist (UserError naming the folder otherwise).
 std::vector<Job> ResolveJobs(const MatrixSpec& spec, const std::string& runs_root);
+
+// The spec with absolute dataset roots and every dataset's scene list written out (as
+// ResolveJobs finds them now), so that it resolves to the same jobs in the same order from any
+// working directory and after scene folders are added: what a Slurm array task must read.
+MatrixSpec FreezeMatrix(const MatrixSpec& spec);
 
 }  // namespace wsnerf

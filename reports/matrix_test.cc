@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <algorithm>
 #include <filesystem>
 
 #include "core/atomic_file.h"
@@ -88,6 +91,99 @@ TEST_F(MatrixTest, DryRunPlansAndSlurmScriptsCoverEveryJob) {
   EXPECT_NE(ReadFileToString(submit).find("--dependency=afterok:${array}"), std::string::npos);
   EXPECT_NE(ReadFileToString(dir_ + "/runs/m/slurm/tables.sbatch").find("tables"),
             std::string::npos);
+}
+
+// The words of the array script's `exec` line, shell single quotes undone (WriteSlurmScripts
+// quotes every path that way).
+std::vector<std::string> ExecWords(const std::string& script) {
+  const size_t at = script.find("\nexec ");
+  EXPECT_NE(at, std::string::npos) << script;
+  const std::string line = script.substr(at + 6, script.find('\n', at + 1) - at - 6);
+  std::vector<std::string> words;
+  std::string word;
+  bool quoted = false, any = false;
+  for (size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (c == '\'') {
+      quoted = !quoted;
+      any = true;
+    } else if (c == '\\' && !quoted && i + 1 < line.size()) {
+      word += line[++i];
+    } else if (c == ' ' && !quoted) {
+      if (any || !word.empty()) words.push_back(word);
+      word.clear();
+      any = false;
+    } else {
+      word += c;
+    }
+  }
+  if (any || !word.empty()) words.push_back(word);
+  return words;
+}
+
+std::string ValueAfter(const std::vector<std::string>& words, const std::string& flag) {
+  auto it = std::find(words.begin(), words.end(), flag);
+  return it == words.end() || it + 1 == words.end() ? "" : *(it + 1);
+}
+
+// The reported bug: `bench MATRIX --data-root DATA --slurm` wrote tasks that re-read MATRIX
+// without DATA. A task must resolve the very jobs planned, from any working directory.
+TEST_F(MatrixTest, SlurmTasksResolveTheSameJobsFromAnotherWorkingDirectory) {
+  const std::string data = dir_ + "/data root's copy";  // a space and a quote: quoting matters
+  for (const char* s : {"scene000", "scene001"}) CreateDirectories(data + "/motion/test/" + s);
+  Json j = Valid();
+  j["datasets"][0]["root"] = "motion/test";
+  j["protocol"] = "blurrf";
+  WriteJsonFile(dir_ + "/m.json", j);
+  const MatrixSpec spec = ReadMatrixFile(dir_ + "/m.json", data);  // --data-root DATA
+  RunnerOptions options;
+  options.runs_root = dir_ + "/runs";
+  options.executable = "/opt/wsnerf";
+  options.models_dir = dir_ + "/models";
+  const std::vector<Job> planned = ResolveJobs(spec, options.runs_root);
+  WriteSlurmScripts(spec, dir_ + "/m.json", options, SlurmOptions{});
+  const std::string array = ReadFileToString(dir_ + "/runs/m/slurm/array.sbatch");
+  const std::vector<std::string> words = ExecWords(array);
+  ASSERT_GE(words.size(), 3u);
+  EXPECT_EQ(words[0], "/opt/wsnerf");
+  EXPECT_EQ(words[1], "bench");
+  const std::string task_matrix = words[2];
+  EXPECT_EQ(task_matrix, dir_ + "/runs/m/slurm/matrix.json");
+  EXPECT_EQ(ValueAfter(words, "--runs"), dir_ + "/runs");
+  EXPECT_EQ(ValueAfter(words, "--models"), dir_ + "/models");
+  EXPECT_EQ(ValueAfter(words, "--only-job"), "\"$SLURM_ARRAY_TASK_ID\"");  // bash expands it
+  // The data root travels, absolute, in the frozen matrix the task reads.
+  EXPECT_NE(ReadFileToString(task_matrix).find(data + "/motion/test"), std::string::npos);
+
+  // A new scene folder after submission must not shift the array indices.
+  CreateDirectories(data + "/motion/test/scene000b");
+  char cwd[4096];
+  ASSERT_NE(getcwd(cwd, sizeof(cwd)), nullptr);
+  ASSERT_EQ(chdir("/"), 0);  // the task runs elsewhere, without --data-root
+  const MatrixSpec task_spec = ReadMatrixFile(task_matrix);
+  const std::vector<Job> task_jobs = ResolveJobs(task_spec, ValueAfter(words, "--runs"));
+  ASSERT_EQ(chdir(cwd), 0);
+  ASSERT_EQ(task_jobs.size(), planned.size());
+  for (size_t i = 0; i < planned.size(); ++i) {
+    EXPECT_EQ(task_jobs[i].run_dir, planned[i].run_dir) << i;
+    EXPECT_EQ(task_jobs[i].scene_dir, planned[i].scene_dir) << i;
+    EXPECT_EQ(task_jobs[i].method, planned[i].method) << i;
+    EXPECT_EQ(task_jobs[i].seed, planned[i].seed) << i;
+    EXPECT_EQ(task_jobs[i].overrides, planned[i].overrides) << i;
+  }
+  EXPECT_EQ(task_spec.preset, spec.preset);
+  EXPECT_EQ(task_spec.protocol, "blurrf");
+  EXPECT_NE(array.find("#SBATCH --array=0-7%16"), std::string::npos) << array;
+}
+
+TEST_F(MatrixTest, MatrixJsonRoundTrips) {
+  MatrixSpec spec = ParseMatrix(Valid(), "m.json", dir_);
+  spec.datasets[0].methods = {"nerf"};
+  spec.datasets[0].scenes = {"scene001"};
+  const MatrixSpec back = ParseMatrix(MatrixToJson(spec), "back.json", "/elsewhere");
+  EXPECT_EQ(MatrixToJson(back), MatrixToJson(spec));
+  EXPECT_EQ(back.datasets[0].root, dir_ + "/data/motion");  // absolute roots stay
+  EXPECT_EQ(back.method_overrides.at("bad-nerf"), (std::vector<std::string>{"iterations=7"}));
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 
 #include "core/atomic_file.h"
 #include "core/progress.h"
+#include "core/weights.h"
 #include "methods/run_method.h"
 
 extern char** environ;
@@ -182,15 +183,27 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
 std::string WriteSlurmScripts(const MatrixSpec& spec, const std::string& matrix_path,
                               const RunnerOptions& options, const SlurmOptions& slurm) {
   slurm.Check();
-  const std::vector<Job> jobs = ResolveJobs(spec, options.runs_root);
-  const std::string exe = options.executable.empty() ? SelfExecutable() : options.executable;
-  const fs::path dir = fs::path(options.runs_root) / spec.name / "slurm";
+  options.Check();
+  // Array tasks start later, on other nodes, in another working directory, and must resolve
+  // exactly the jobs planned here: they read the frozen matrix (absolute roots, explicit scene
+  // lists, every override, protocol and preset) rather than the user's file, so that neither a
+  // --data-root nor an in-memory change (quick's executors) is lost, and editing the original
+  // file after submitting cannot shift the array indices. Every path is absolute.
+  const MatrixSpec frozen = FreezeMatrix(spec);
+  const std::vector<Job> jobs = ResolveJobs(frozen, options.runs_root);
+  const std::string exe =
+      fs::absolute(options.executable.empty() ? SelfExecutable() : options.executable).string();
+  const fs::path dir = fs::absolute(fs::path(options.runs_root) / spec.name / "slurm");
   CreateDirectories(dir.string());
   const std::string logs = (dir / "logs").string();
   CreateDirectories(logs);
-  const std::string matrix = fs::absolute(matrix_path).string();
+  const std::string matrix = (dir / "matrix.json").string();
+  WriteFileAtomic(matrix, MatrixToJson(frozen).dump(2) + "\n");
   const std::string runs = fs::absolute(options.runs_root).string();
-  std::string models = options.models_dir.empty() ? "" : " --models " + ShellQuote(options.models_dir);
+  // $WSNERF_MODELS is resolved now: the tasks' environment may differ.
+  const std::string models_dir = ResolveModelsDir(options.models_dir);
+  const std::string models =
+      models_dir.empty() ? "" : " --models " + ShellQuote(fs::absolute(models_dir).string());
   std::string header = "#!/bin/bash\n";
   if (!slurm.partition.empty()) header += "#SBATCH --partition=" + slurm.partition + "\n";
   std::string array = header +
@@ -199,9 +212,13 @@ std::string WriteSlurmScripts(const MatrixSpec& spec, const std::string& matrix_
                   "#SBATCH --output={}/%A_%a.out\n",
                   spec.name, jobs.size() - 1, slurm.max_parallel, slurm.cpus_per_task, slurm.mem,
                   slurm.time_limit, logs) +
-      "# One task per job; a task whose results.json is already valid exits at once.\n" +
+      "# Matrix " + (matrix_path.empty() ? "(built in)" : fs::absolute(matrix_path).string()) +
+      ", frozen into " + matrix + ".\n" +
+      "# One task per job; a task whose results.json is already valid exits at once.\n"
+      "# Extra arguments to this script are passed on (e.g. --dry-run to check a task by hand:\n"
+      "#   SLURM_ARRAY_TASK_ID=0 bash array.sbatch --dry-run).\n" +
       fmt::format("exec {} bench {} --runs {} --only-job \"$SLURM_ARRAY_TASK_ID\" --jobs 1 "
-                  "--threads-per-job {}{}\n",
+                  "--threads-per-job {}{} \"$@\"\n",
                   ShellQuote(exe), ShellQuote(matrix), ShellQuote(runs), slurm.cpus_per_task,
                   models);
   std::string tables = header +

@@ -41,9 +41,12 @@ struct SlurmOptions {
   void Check() const;
 };
 
-// Writes <runs_root>/<matrix>/slurm/{array.sbatch, tables.sbatch, submit.sh}: one array task per
-// job (%A_%a logs, throttle), and an afterok aggregation job that renders the tables. Returns
-// the path of submit.sh.
+// Writes <runs_root>/<matrix>/slurm/{matrix.json, array.sbatch, tables.sbatch, submit.sh}: one
+// array task per job (%A_%a logs, throttle), and an afterok aggregation job that renders the
+// tables. The tasks read matrix.json, the spec frozen by FreezeMatrix (absolute dataset roots,
+// explicit scenes), with absolute runs, models and executable paths, so that task i runs job i
+// of ResolveJobs(spec) whatever the tasks' working directory. matrix_path only names the source
+// in a comment ("" = built in). Returns the path of submit.sh.
 std::string WriteSlurmScripts(const MatrixSpec& spec, const std::string& matrix_path,
                               const RunnerOptions& options, const SlurmOptions& slurm);
 

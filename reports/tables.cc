@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "core/atomic_file.h"
+#include "reports/significance.h"
 
 namespace wsnerf {
 namespace fs = std::filesystem;
@@ -56,12 +57,16 @@ std::string PaperRowName(const std::string& method, const std::string& paper_key
   return it == map.end() ? "" : it->second;
 }
 
+// The dagger of a cell its paired test cannot tell from the column's reference.
+constexpr const char* kDagger = "†";
+
 std::string FormatCell(const Cell& cell, const std::string& metric) {
   if (cell.absent) return "absent";
   if (cell.Empty()) return "-";
   const int d = Decimals(metric);
-  if (cell.seeds < 2) return fmt::format("{:.{}f}", cell.mean, d);
-  return fmt::format("{:.{}f} ± {:.{}f}", cell.mean, d, cell.std, d);
+  const std::string mark = cell.NotSignificant() ? kDagger : "";
+  if (cell.seeds < 2) return fmt::format("{:.{}f}{}", cell.mean, d, mark);
+  return fmt::format("{:.{}f} ± {:.{}f} (n={}){}", cell.mean, d, cell.std, d, cell.seeds, mark);
 }
 
 std::vector<std::string> FlatMetrics(const TableSpec& spec) {
@@ -91,6 +96,57 @@ std::vector<int> BestRows(const Table& table) {
   return best;
 }
 
+// Each column's reference row: spec.reference_row where it has a value, else the best row.
+std::vector<int> ReferenceRows(const Table& table) {
+  std::vector<int> reference = BestRows(table);
+  if (table.spec.reference_row.empty()) return reference;
+  auto it = std::find(table.rows.begin(), table.rows.end(), table.spec.reference_row);
+  for (size_t c = 0; c < reference.size(); ++c) {
+    reference[c] = -1;
+    if (it == table.rows.end()) continue;
+    const Cell& cell = table.cells[it - table.rows.begin()][c];
+    if (!cell.Empty() && !cell.absent) reference[c] = static_cast<int>(it - table.rows.begin());
+  }
+  return reference;
+}
+
+// Paired test of every cell against its column's reference over the shared (scene, seed) pairs.
+void MarkSignificance(Table* table) {
+  const std::vector<int> reference = ReferenceRows(*table);
+  for (size_t c = 0; c < reference.size(); ++c) {
+    if (reference[c] < 0) continue;
+    const Cell& ref = table->cells[reference[c]][c];
+    table->cells[reference[c]][c].reference = true;
+    for (size_t r = 0; r < table->rows.size(); ++r) {
+      Cell& cell = table->cells[r][c];
+      if (static_cast<int>(r) == reference[c] || cell.Empty() || cell.absent) continue;
+      std::vector<double> differences;
+      for (const auto& [key, v] : cell.samples) {
+        auto other = ref.samples.find(key);
+        if (other != ref.samples.end()) differences.push_back(v - other->second);
+      }
+      cell.pairs = static_cast<int>(differences.size());
+      if (cell.pairs > 0) cell.p_value = PairedSignFlipTest(differences).p_value;
+    }
+  }
+}
+
+std::string SignificanceNote(const Table& table) {
+  bool any = false;
+  for (const auto& row : table.cells)
+    for (const Cell& cell : row) any |= cell.p_value.has_value();
+  if (!any) return "";
+  const std::string against = table.spec.reference_row.empty()
+                                  ? "its column's best"
+                                  : table.spec.reference_row + " (the full model)";
+  return fmt::format(
+      "{} = not significantly different from {} at 5%: two-sided paired sign-flip permutation "
+      "test of the mean difference over the (scene, seed) pairs both ran (exact over all 2^n "
+      "sign patterns up to 16 pairs, else 100,000 patterns from a fixed seed); with fewer than "
+      "5 pairs no difference can reach 5%.",
+      kDagger, against);
+}
+
 }  // namespace
 
 TableSpec TableOneSpec() {
@@ -98,14 +154,15 @@ TableSpec TableOneSpec() {
           {{"motion", kFullReference}, {"defocus", kFullReference}, {"real", {"niqe", "arniqa"}},
            {"sb", kFullReference}},
           {},
-          "table_results"};
+          "table_results",
+          ""};
 }
 
 TableSpec TableTwoSpec() {
   return {"Table II: ablations",
           {{"motion", kFullReference}, {"defocus", kFullReference}, {"sb", kFullReference}},
           {"ws-nerf/no-world-state", "ws-nerf/no-mamba", "ws-nerf/no-fusion", "ws-nerf"},
-          "table_ablation"};
+          "table_ablation", "ws-nerf"};
 }
 
 std::string DatasetGroup(const std::string& dataset) {
@@ -147,6 +204,9 @@ Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records) {
         by_seed[rec.seed][rec.dataset + "/" + rec.scene] = rec.mean[metric].get<double>();
       }
       Cell& cell = table.cells[r][c];
+      for (const auto& [seed, scenes] : by_seed)
+        for (const auto& [scene, v] : scenes)
+          cell.samples[scene + "#" + std::to_string(seed)] = v;
       cell.absent = absent && by_seed.empty();
       std::vector<double> seed_means;
       for (const auto& [seed, scenes] : by_seed) {
@@ -171,6 +231,7 @@ Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records) {
       }
     }
   }
+  MarkSignificance(&table);
   return table;
 }
 
@@ -214,6 +275,7 @@ std::string RenderMarkdown(const Table& table, const std::optional<Json>& paper)
                     "metric's weights were not available.\n",
                     seeds.empty() ? "-" : fmt::format("{}", fmt::join(seeds, ", ")),
                     scenes.empty() ? "-" : fmt::format("{}", fmt::join(scenes, ", ")));
+  if (const std::string note = SignificanceNote(table); !note.empty()) md += "\n" + note + "\n";
   if (paper && paper->contains(table.spec.paper_key)) {
     md += "\nThe paper's numbers (BlurRF data, as printed; not comparable to our generated data "
           "except in ordering):\n\n| paper row | ours |";
@@ -267,18 +329,24 @@ std::string RenderLatex(const Table& table) {
       std::string text = cell.absent ? "absent"
                          : cell.Empty() ? "--"
                                         : fmt::format("{:.{}f}", cell.mean, Decimals(metric));
-      if (cell.seeds > 1) text += fmt::format("$\\pm${:.{}f}", cell.std, Decimals(metric));
+      if (cell.seeds > 1)
+        text += fmt::format("$\\pm${:.{}f}\\,({})", cell.std, Decimals(metric), cell.seeds);
+      if (cell.NotSignificant()) text += "$^\\dagger$";
       if (best[c] == static_cast<int>(r) && table.rows.size() > 1) text = "\\textbf{" + text + "}";
       tex += " & " + text;
     }
     tex += " \\\\\n";
   }
   tex += "\\bottomrule\n\\end{tabular}\n";
+  if (const std::string note = SignificanceNote(table); !note.empty())
+    tex += "% " + std::string(note).replace(0, std::string(kDagger).size(), "$^\\dagger$") + "\n";
   return tex;
 }
 
 std::string RenderCsv(const Table& table) {
-  std::string csv = "method,group,metric,mean,std,seeds,scenes,state\n";
+  // The last four columns: the paired test against the column's reference row.
+  std::string csv =
+      "method,group,metric,mean,std,seeds,scenes,state,reference,pairs,p_value,not_significant\n";
   const std::vector<std::string> flat = FlatMetrics(table.spec);
   for (size_t r = 0; r < table.rows.size(); ++r) {
     for (size_t c = 0; c < flat.size(); ++c) {
@@ -286,10 +354,12 @@ std::string RenderCsv(const Table& table) {
       const std::string group = flat[c].substr(0, flat[c].find(':'));
       const std::string metric = flat[c].substr(flat[c].find(':') + 1);
       const std::string state = cell.absent ? "absent" : cell.Empty() ? "missing" : "ok";
-      csv += fmt::format("{},{},{},{},{},{},{},{}\n", table.rows[r], group, metric,
+      csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{}\n", table.rows[r], group, metric,
                          cell.Empty() || cell.absent ? "" : fmt::format("{:.6g}", cell.mean),
                          cell.Empty() || cell.absent ? "" : fmt::format("{:.6g}", cell.std),
-                         cell.seeds, cell.scenes, state);
+                         cell.seeds, cell.scenes, state, cell.reference ? 1 : 0, cell.pairs,
+                         cell.p_value ? fmt::format("{:.6g}", *cell.p_value) : "",
+                         cell.NotSignificant() ? 1 : 0);
     }
   }
   return csv;

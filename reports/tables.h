@@ -1,8 +1,11 @@
 #pragma once
 // Table I (all results: motion | defocus | real | SB) and Table II (ablations: motion | defocus
 // | SB) of the paper, from the result store, as Markdown, LaTeX (booktabs, best in bold) and CSV,
-// plus a per-scene table. Each cell is mean +- std over seeds of the scene-averaged metric.
+// plus a per-scene table. Each cell is mean +- std over seeds of the scene-averaged metric, with
+// the seed count when above one, and a dagger where a paired test over (scene, seed) cannot
+// tell it from its column's reference (the best; ws-nerf in Table II) at 5%.
 
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -21,6 +24,9 @@ struct TableSpec {
   std::vector<ColumnGroup> groups;
   std::vector<std::string> rows;        // method names in display order; empty = all present
   std::string paper_key;                // "table_results" | "table_ablation" in the paper file
+  // Row every other row is compared with (paired test, reports/significance.h); "" = the best
+  // row of each column. Table II compares with the full model, ws-nerf.
+  std::string reference_row;
 };
 TableSpec TableOneSpec();
 TableSpec TableTwoSpec();
@@ -34,6 +40,14 @@ struct Cell {
   int scenes = 0;       // scenes averaged per seed
   double mean = 0, std = 0;
   bool absent = false;  // some contributing run reported the metric as absent
+  // Per (scene, seed) values, "dataset/scene#seed" -> value: the units the paired test pairs.
+  std::map<std::string, double> samples;
+  // Paired sign-flip test against the column's reference row over the (scene, seed) pairs both
+  // have; unset for the reference itself and where no pair exists.
+  std::optional<double> p_value;
+  int pairs = 0;
+  bool reference = false;  // this cell is its column's reference
+  bool NotSignificant(double alpha = 0.05) const { return p_value && *p_value >= alpha; }
   bool Empty() const { return seeds == 0 && !absent; }
 };
 

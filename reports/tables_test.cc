@@ -89,5 +89,73 @@ TEST(TablesTest, ResultStoreValidatesFilesAndWritesAllFormats) {
   std::filesystem::remove_all(dir);
 }
 
+// 3 scenes x 2 seeds = 6 pairs. methods[0] is the reference; methods[1] is 1 dB below it on
+// every pair: the sign-flip test's p is 2/64 (significant, no dagger); methods[2] differs by
+// -0.01, +0.005 alternately: p = 40/64 (dagger); methods[3], when given, is 1 dB above.
+std::vector<RunRecord> PairedStore(const std::vector<std::string>& methods) {
+  std::vector<RunRecord> records;
+  int k = 0;
+  for (uint64_t seed : {0, 1})
+    for (const char* scene : {"a", "b", "c"}) {
+      const double base = 20 + seed + (scene[0] - 'a');
+      const double wiggle = (k++ % 2 == 0) ? -0.01 : 0.005;
+      records.push_back(Record(methods[0], "motion", scene, seed, base));
+      records.push_back(Record(methods[1], "motion", scene, seed, base - 1.0));
+      records.push_back(Record(methods[2], "motion", scene, seed, base + wiggle));
+      if (methods.size() > 3) records.push_back(Record(methods[3], "motion", scene, seed, base + 1));
+    }
+  return records;
+}
+
+TEST(TablesTest, PairedTestMarksCellsTheBestCannotBeToldFrom) {
+  Table table = BuildTable(TableOneSpec(), PairedStore({"best", "good", "close"}));
+  ASSERT_EQ(table.rows, (std::vector<std::string>{"best", "good", "close"}));
+  const Cell& best = table.cells[0][0];
+  EXPECT_TRUE(best.reference);
+  EXPECT_FALSE(best.p_value.has_value());
+  EXPECT_EQ(table.cells[1][0].pairs, 6);
+  EXPECT_DOUBLE_EQ(*table.cells[1][0].p_value, 2.0 / 64);
+  EXPECT_FALSE(table.cells[1][0].NotSignificant());
+  EXPECT_DOUBLE_EQ(*table.cells[2][0].p_value, 40.0 / 64);
+  EXPECT_TRUE(table.cells[2][0].NotSignificant());
+  const std::string md = RenderMarkdown(table, std::nullopt);
+  // Seed counts on every cell with more than one seed; the dagger only on "close".
+  EXPECT_NE(md.find("| best | **21.50 ± 0.71 (n=2)** |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| good | 20.50 ± 0.71 (n=2) |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| close | 21.50 ± 0.71 (n=2)† |"), std::string::npos) << md;
+  EXPECT_NE(md.find("paired sign-flip permutation test"), std::string::npos) << md;
+  const std::string tex = RenderLatex(table);
+  EXPECT_NE(tex.find("21.50$\\pm$0.71\\,(2)$^\\dagger$"), std::string::npos) << tex;
+  EXPECT_NE(tex.find("% $^\\dagger$ = not significantly"), std::string::npos) << tex;
+  const std::string csv = RenderCsv(table);
+  EXPECT_NE(csv.find("best,motion,psnr,21.5,0.707107,2,3,ok,1,0,,0"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("good,motion,psnr,20.5,0.707107,2,3,ok,0,6,0.03125,0"), std::string::npos);
+  EXPECT_NE(csv.find("close,motion,psnr,21.4975,0.710642,2,3,ok,0,6,0.625,1"), std::string::npos)
+      << csv;
+}
+
+TEST(TablesTest, TableTwoComparesWithTheFullModelEvenWhenAnAblationIsBest) {
+  Table table = BuildTable(TableTwoSpec(), PairedStore({"ws-nerf", "ws-nerf/no-world-state",
+                                                        "ws-nerf/no-fusion", "ws-nerf/no-mamba"}));
+  ASSERT_EQ(table.rows[1], "ws-nerf/no-mamba");
+  ASSERT_EQ(table.rows[3], "ws-nerf");
+  EXPECT_TRUE(table.cells[3][0].reference);
+  EXPECT_DOUBLE_EQ(*table.cells[0][0].p_value, 2.0 / 64);   // no-world-state, 1 dB below
+  EXPECT_DOUBLE_EQ(*table.cells[1][0].p_value, 2.0 / 64);   // no-mamba, 1 dB above: best
+  EXPECT_DOUBLE_EQ(*table.cells[2][0].p_value, 40.0 / 64);  // no-fusion ties
+  EXPECT_TRUE(table.cells[2][0].NotSignificant());
+  EXPECT_TRUE(table.cells[0][3].Empty());  // no defocus runs: no test
+  EXPECT_FALSE(table.cells[0][3].p_value.has_value());
+  const std::string md = RenderMarkdown(table, std::nullopt);
+  EXPECT_NE(md.find("| ws-nerf/no-mamba | **22.50 ± 0.71 (n=2)** |"), std::string::npos) << md;
+  EXPECT_NE(md.find("from ws-nerf (the full model)"), std::string::npos) << md;
+  // A single pair can never be significant: marked, as it should be.
+  Table one = BuildTable(TableOneSpec(), {Record("a", "motion", "s", 0, 25),
+                                          Record("b", "motion", "s", 0, 20)});
+  EXPECT_EQ(one.cells[1][0].pairs, 1);
+  EXPECT_TRUE(one.cells[1][0].NotSignificant());
+  EXPECT_NE(RenderMarkdown(one, std::nullopt).find("20.00†"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace wsnerf

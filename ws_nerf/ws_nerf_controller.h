@@ -39,7 +39,11 @@ WsNerfVariant ParseWsNerfVariant(const std::string& name);  // UserError listing
 struct WsNerfOptions {
   WsNerfVariant variant = WsNerfVariant::kFull;
   int64_t control_every = 25;    // iterations between control steps (the paper's t)
-  double alpha = 1.0;            // weight of the guide term
+  // Weight of the guide term (the paper gives none). L_guide (L1 + SSIM, ~0.03-0.05 late in a
+  // quick run) is an order of magnitude above L_recon (an MSE, ~0.005): alpha 0.1 puts the two
+  // on one scale. Measured on the quick motion scene, seed 0: alpha 1 gave 19.64 dB (the field
+  // followed D), alpha 0.1 20.10 dB.
+  double alpha = 0.1;
   double temperature = 1.0;      // routing softmax temperature tau
   double expert_sigma = 1.5;     // Gaussian sigma of E3's low/high-pass split (pixels)
   int probe_crop = 112;          // probe crop side (a multiple of 14; shrunk to fit the image)

@@ -1,0 +1,80 @@
+// End to end, as CI runs it: generate the tiny data, run the tiny matrix
+// (configs/matrices/tiny.json) and check it with `wsnerf regress` against the committed
+// baseline configs/baselines/tiny.json, whose tolerances and must-beat requirement
+// (sharp-oracle beats nerf on motion PSNR by more than 0.5 dB) travel in the file. A broken
+// trainer, renderer or metric fails here, not only in the slow quality test.
+//
+// The baseline's tolerances, from measured variation of these runs on the CI machine kind
+// (README, "Regression tracking"): runs at 1, 2 and 4 threads and repeated runs are
+// bit-identical, so the tolerances only have to absorb other platforms: float32 instead of bf16
+// matrix products moved PSNR by <= 0.014 dB, SSIM by <= 0.0006 and NIQE by 0.001 (psnr=0.1,
+// ssim=0.01 and niqe=0.05 leave margins of 7x, 16x and 50x); a second training seed moved PSNR
+// by <= 0.03 dB and NIQE by 0.24. The must-beat gap was 1.21 dB (seed 0) and 1.25 dB (seed 1)
+// against the 0.5 dB required.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+#include "core/atomic_file.h"
+#include "core/json_config.h"
+#include "core/testing.h"
+
+namespace wsnerf {
+namespace {
+
+testing::CommandResult Wsnerf(const std::string& args) {
+  return testing::RunCommand(std::string(WSNERF_EXE) + " " + args);
+}
+
+TEST(RegressE2eTest, TinyMatrixMatchesTheCommittedBaseline) {
+  const std::string src = WSNERF_SOURCE_DIR;
+  const std::string baseline = src + "/configs/baselines/tiny.json";
+  const std::string dir = testing::MakeTempDir("regress_e2e");
+  // Only the test scenes the tiny matrix trains on (identical to those of a full generate).
+  for (const char* split : {"motion", "real"}) {
+    const auto r = Wsnerf(std::string("generate --preset tiny --split ") + split +
+                          " --train-scenes 0 --no-preview --quiet --out " + dir + "/data");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+  }
+  // Two threads per job as on the 2-core CI machine (measured: results do not depend on it).
+  auto r = Wsnerf("bench " + src + "/configs/matrices/tiny.json --data-root " + dir +
+                  "/data --runs " + dir + "/runs --threads-per-job 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string runs = dir + "/runs/tiny";
+  r = Wsnerf("regress --baseline " + baseline + " --results " + runs +
+             " --require 'sharp-oracle>nerf:psnr@motion' --out " + dir + "/regress.json");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("PASSED"), std::string::npos) << r.output;
+  const Json report = ReadJsonFile(dir + "/regress.json");
+  EXPECT_EQ(report["passed"], true);
+  EXPECT_GE(report["requirements"].size(), 2u);  // the baseline's (+0.5 dB) and ours
+  // The real split's NIQE is computed (shipped official model), ARNIQA stays absent.
+  const Json real = ReadJsonFile(runs + "/real/scene000/nerf/seed0/results.json");
+  EXPECT_TRUE(real["mean"]["niqe"].is_number()) << real["mean"];
+  EXPECT_EQ(real["mean"]["arniqa"], "absent");
+
+  // The command's other exits on the same runs (no training): a baseline 1 dB above nerf's
+  // PSNR is a regression (1); bad tolerances and a missing baseline are user errors (2).
+  Json raised = ReadJsonFile(baseline);
+  for (Json& cell : raised["cells"])
+    if (cell["method"] == "nerf" && cell["metric"] == "psnr")
+      for (auto& [seed, v] : cell["values"].items()) {
+        (void)seed;
+        v = v.get<double>() + 1.0;
+      }
+  WriteJsonFile(dir + "/raised.json", raised);
+  r = Wsnerf("regress --baseline " + dir + "/raised.json --results " + runs);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("WORSE"), std::string::npos) << r.output;
+  r = Wsnerf("regress --baseline " + baseline + " --results " + runs + " --tol psnr=0.1,ssmi=1");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("'ssmi'"), std::string::npos) << r.output;
+  r = Wsnerf("regress --baseline " + dir + "/none.json --results " + runs);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace wsnerf
