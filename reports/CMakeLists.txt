@@ -1,5 +1,5 @@
 wsnerf_library(wsnerf_reports
-  SOURCES matrix.cc regress.cc result_store.cc runner.cc significance.cc tables.cc
+  SOURCES matrix.cc matrix_progress.cc regress.cc result_store.cc runner.cc significance.cc tables.cc
   DEPS wsnerf_core wsnerf_methods fmt::fmt)
 
 # Telemetry plots (`wsnerf plot`) draw with PLplot: libplplot-dev to build, plplot-driver-cairo
@@ -26,7 +26,7 @@ else()
 endif()
 
 wsnerf_test(wsnerf_reports_test
-  SOURCES matrix_test.cc regress_test.cc significance_test.cc tables_test.cc
+  SOURCES matrix_test.cc matrix_progress_test.cc regress_test.cc significance_test.cc tables_test.cc
   DEPS wsnerf_reports
   LABELS unit)
 

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <deque>
@@ -18,6 +19,7 @@
 #include "core/progress.h"
 #include "core/weights.h"
 #include "methods/run_method.h"
+#include "reports/matrix_progress.h"
 
 extern char** environ;
 
@@ -119,6 +121,7 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
                     options.only_job, " is out of range (the matrix has ", jobs.size(), " jobs)");
   std::vector<JobStatus> statuses;
   std::deque<size_t> todo;
+  std::vector<MatrixProgress::JobInfo> to_run;  // in todo's order
   for (size_t i = 0; i < jobs.size(); ++i) {
     JobStatus status{jobs[i], "planned", "", 0};
     const Json config = ResolveRunConfig(RequestFor(spec, jobs[i], options));
@@ -126,6 +129,11 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
       status.state = "done";
     } else if (options.only_job < 0 || options.only_job == static_cast<int>(i)) {
       todo.push_back(i);
+      int64_t total = 0;
+      if (config.contains("trainer") && config["trainer"].is_object())
+        total = config["trainer"].value("iterations", int64_t{0});
+      to_run.push_back({jobs[i].method, jobs[i].dataset, jobs[i].scene, jobs[i].seed, total,
+                        jobs[i].run_dir});
     }
     statuses.push_back(status);
   }
@@ -141,30 +149,54 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int threads = options.threads_per_job > 0 ? options.threads_per_job
                                                   : std::max(1, cores / options.jobs);
-  std::map<pid_t, std::pair<size_t, std::chrono::steady_clock::time_point>> running;
-  Progress progress("bench " + spec.name, static_cast<int64_t>(todo.size()), "jobs");
-  progress.min_interval_s = 0;
-  int64_t finished = 0;
+  // The jobs are child processes writing to their runner_log.txt; what the user sees while one
+  // trains is MatrixProgress's line, read from the jobs' telemetry.jsonl.
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point matrix_start = Clock::now();
+  auto now_s = [&] { return std::chrono::duration<double>(Clock::now() - matrix_start).count(); };
+  struct Running {
+    size_t job;  // index into jobs / statuses
+    size_t k;    // index into to_run (the progress line's numbering)
+    Clock::time_point start;
+  };
+  std::map<pid_t, Running> running;
+  MatrixProgress progress(to_run, options.jobs);
+  StatusLine line(stdout, options.progress_interval_s);
+  size_t next_k = 0;
+  double last_poll = -1;
   while (!todo.empty() || !running.empty()) {
     while (!todo.empty() && static_cast<int>(running.size()) < options.jobs) {
       const size_t i = todo.front();
       todo.pop_front();
       CreateDirectories(jobs[i].run_dir);
       const std::string log = (fs::path(jobs[i].run_dir) / "runner_log.txt").string();
+      line.Clear();
       std::printf("start  %s\n", jobs[i].run_dir.c_str());
       std::fflush(stdout);
-      running[Spawn(TrainArguments(spec, jobs[i], options, threads), log)] = {
-          i, std::chrono::steady_clock::now()};
+      const size_t k = next_k++;
+      progress.Start(k, now_s());
+      running[Spawn(TrainArguments(spec, jobs[i], options, threads), log)] = {i, k, Clock::now()};
     }
     int status = 0;
-    const pid_t pid = waitpid(-1, &status, 0);
+    const pid_t pid = waitpid(-1, &status, WNOHANG);
+    if (pid < 0 && errno == EINTR) continue;
     if (pid < 0) break;
+    if (pid == 0) {  // all still running
+      const double now = now_s();
+      if (now - last_poll >= 1.0) {
+        progress.Poll(now);
+        line.Show(progress.Line(now));
+        last_poll = now;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      continue;
+    }
     auto it = running.find(pid);
     if (it == running.end()) continue;
-    const size_t i = it->second.first;
+    const size_t i = it->second.job;
+    const size_t k = it->second.k;
     JobStatus& s = statuses[i];
-    s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - it->second.second)
-                    .count();
+    s.seconds = std::chrono::duration<double>(Clock::now() - it->second.start).count();
     running.erase(it);
     const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
     s.state = ok ? "ran" : "failed";
@@ -173,9 +205,24 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
                                     : "killed by a signal";
       s.message += "; see " + (fs::path(jobs[i].run_dir) / "runner_log.txt").string();
     }
+    const double now = now_s();
+    progress.Poll(now);
+    progress.Finish(k, now, ok);
+    line.Clear();
     std::printf("%-6s %s (%s)%s%s\n", ok ? "done" : "FAILED", jobs[i].run_dir.c_str(),
                 FormatDuration(s.seconds).c_str(), ok ? "" : ": ", s.message.c_str());
-    progress.Update(++finished);
+    std::fflush(stdout);
+    // The matrix's ETA after every job (a log gets it too), while work remains.
+    if (!todo.empty() || !running.empty()) line.Show(progress.Line(now), /*force=*/true);
+  }
+  line.Clear();
+  if (!to_run.empty()) {
+    const auto failed = std::count_if(statuses.begin(), statuses.end(),
+                                      [](const JobStatus& s) { return s.state == "failed"; });
+    std::printf("matrix %s: ran %zu jobs in %s%s\n", spec.name.c_str(), progress.finished(),
+                FormatDuration(now_s()).c_str(),
+                failed > 0 ? fmt::format(" ({} failed)", failed).c_str() : "");
+    std::fflush(stdout);
   }
   return statuses;
 }

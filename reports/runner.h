@@ -1,8 +1,9 @@
 #pragma once
 // Runs the jobs of a matrix (SPEC section 8): skips done jobs (results.json with the same config
 // hash), runs the rest as `wsnerf train` child processes on a local pool, or writes a Slurm
-// array script. Killing the runner loses nothing: a job is done only once its results.json is
-// written (last, atomically), and an interrupted job resumes from its checkpoint.
+// array script. While they run, one status line follows them (reports/matrix_progress.h).
+// Killing the runner loses nothing: a job is done only once its results.json is written (last,
+// atomically), and an interrupted job resumes from its checkpoint.
 
 #include <string>
 #include <vector>
@@ -19,6 +20,9 @@ struct RunnerOptions {
   std::string models_dir;            // passed to every job
   std::string executable;            // the wsnerf binary (default: this process)
   int only_job = -1;                 // run only this job index (Slurm array task)
+  // While jobs train, a status line (job i/N, step, percent, rays/s, job and matrix ETA) is
+  // redrawn on a terminal; when stdout is not one, it is printed at most this often.
+  double progress_interval_s = 30;
   void Check() const;
 };
 
