@@ -34,14 +34,18 @@ wsnerf_target_options(wsnerf)
 set_target_properties(wsnerf PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 # `tables` shows the paper's numbers from configs/ of the source tree by default.
 target_compile_definitions(wsnerf PRIVATE WSNERF_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-if(TARGET wsnerf_apps_test)
-  # The CLI test checks the subcommands the executable was built with.
-  get_target_property(_wsnerf_defs wsnerf COMPILE_DEFINITIONS)
-  target_compile_definitions(wsnerf_apps_test PRIVATE ${_wsnerf_defs})
-endif()
 
 wsnerf_test(wsnerf_apps_test SOURCES apps_test.cc DEPS wsnerf_core LABELS e2e)
 if(TARGET wsnerf_apps_test)
   target_compile_definitions(wsnerf_apps_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
   add_dependencies(wsnerf_apps_test wsnerf)
+  # The CLI test checks the subcommands the executable was built with: it gets the executable's
+  # WSNERF_HAVE_<FOLDER> definitions (after the test target exists) and WSNERF_HAVE_PLOT, which
+  # reaches the executable through wsnerf_plot's INTERFACE definitions.
+  get_target_property(_wsnerf_defs wsnerf COMPILE_DEFINITIONS)
+  list(FILTER _wsnerf_defs INCLUDE REGEX "^WSNERF_HAVE_")
+  target_compile_definitions(wsnerf_apps_test PRIVATE ${_wsnerf_defs})
+  if(TARGET wsnerf_plot)
+    target_compile_definitions(wsnerf_apps_test PRIVATE WSNERF_HAVE_PLOT)
+  endif()
 endif()

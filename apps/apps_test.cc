@@ -4,7 +4,9 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "core/testing.h"
 
@@ -16,11 +18,65 @@ Result RunWsnerf(const std::string& args) {
   return wsnerf::testing::RunCommand(std::string(WSNERF_EXE) + " " + args);
 }
 
+// The subcommands this build must have, in the order of apps/commands.cc (SPEC section 9). The
+// WSNERF_HAVE_<FOLDER> definitions are the executable's own (apps/CMakeLists.txt hands them to
+// this test), so a subcommand that vanishes from the table, or one the test does not know about,
+// fails HelpListsBuiltSubcommands instead of being skipped; so does a build whose definitions no
+// longer reach this test (only help, version, models and quick would be expected).
+std::vector<std::string> ExpectedSubcommands() {
+  std::vector<std::string> names = {"help", "version"};
+#ifdef WSNERF_HAVE_DATASETS
+  names.insert(names.end(), {"generate", "colmap"});
+#endif
+#ifdef WSNERF_HAVE_METRICS
+  names.push_back("niqe-fit");
+#endif
+#ifdef WSNERF_HAVE_NAFNET
+  names.push_back("train-deblur");
+#endif
+#ifdef WSNERF_HAVE_METHODS
+  names.insert(names.end(), {"train", "render"});
+#endif
+#ifdef WSNERF_HAVE_METRICS
+  names.push_back("eval");
+#endif
+#ifdef WSNERF_HAVE_REPORTS
+  names.insert(names.end(), {"bench", "tables", "regress"});
+#endif
+#ifdef WSNERF_HAVE_PLOT
+  names.push_back("plot");
+#endif
+  names.insert(names.end(), {"models", "quick"});
+  return names;
+}
+
+// The names of the "Subcommands:" section of `wsnerf help`: the first word of each line that
+// starts with two spaces, up to the first blank line.
+std::vector<std::string> ListedSubcommands(const std::string& help) {
+  std::vector<std::string> names;
+  std::istringstream in(help);
+  std::string line;
+  bool in_section = false;
+  while (std::getline(in, line)) {
+    if (line == "Subcommands:") {
+      in_section = true;
+      continue;
+    }
+    if (!in_section) continue;
+    if (line.empty()) break;
+    if (line.rfind("  ", 0) != 0) continue;
+    std::istringstream words(line);
+    std::string name;
+    words >> name;
+    names.push_back(name);
+  }
+  return names;
+}
+
 TEST(WsnerfCliTest, HelpListsBuiltSubcommands) {
   Result r = RunWsnerf("help");
   EXPECT_EQ(r.exit_code, 0);
-  EXPECT_NE(r.output.find("version"), std::string::npos);
-  EXPECT_NE(r.output.find("quick"), std::string::npos);
+  EXPECT_EQ(ListedSubcommands(r.output), ExpectedSubcommands()) << r.output;
   EXPECT_EQ(RunWsnerf("--help").exit_code, 0);
 }
 
@@ -80,19 +136,12 @@ TEST(WsnerfCliTest, UnknownSubcommandsAndOptionsExitTwo) {
 }
 
 TEST(WsnerfCliTest, EverySubcommandHasHelp) {
-  const Result list = RunWsnerf("help");
-  int listed = 0;
-  for (const char* name : {"version", "generate", "colmap", "niqe-fit", "train-deblur", "train",
-                           "render", "eval", "bench", "tables", "regress", "plot", "models",
-                           "quick"}) {
-    if (list.output.find("  " + std::string(name) + " ") == std::string::npos) continue;
-    ++listed;
-    Result r = RunWsnerf(std::string(name) + " --help");
+  for (const std::string& name : ExpectedSubcommands()) {
+    Result r = RunWsnerf(name + " --help");
     EXPECT_EQ(r.exit_code, 0) << name;
     EXPECT_NE(r.output.find("Usage"), std::string::npos) << name << ": " << r.output;
-    EXPECT_EQ(RunWsnerf(std::string(name) + " --no-such-option").exit_code, 2) << name;
+    EXPECT_EQ(RunWsnerf(name + " --no-such-option").exit_code, 2) << name;
   }
-  EXPECT_GE(listed, 3);
 }
 
 // The reported bug: the array tasks of `bench --data-root DATA --slurm` lost DATA and failed

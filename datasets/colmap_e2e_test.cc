@@ -10,8 +10,10 @@
 // order) gives errors of the order of the spread itself and tens of degrees.
 // COLMAP's threaded mapper is not deterministic: once in CI it registered 3 of 34 sharp views;
 // RunColmap reruns it with the next seed while views are missing (mapper_attempts, printed).
-// Blurry views (RSBlur noise + motion blur) are reported; they must register and stay below 30%
-// of the spread (measured: ~14%, all 34 registered).
+// Blurry views (RSBlur noise + motion blur, mode blurry): every view must register, the ATE must
+// stay below 30% of the spread and the mean rotation error below 2 degrees (measured in two runs:
+// all 34 registered in one mapper run, ATE 15% and 17% of the spread (~14% earlier), 0.51 and
+// 0.72 deg). A colmap error or a view left unregistered after the mapper reruns fails the test.
 
 #include <gtest/gtest.h>
 
@@ -69,7 +71,8 @@ TEST(ColmapE2e, SharpViewsRegisterAccuratelyAndBlurryOnesAreReported) {
   EXPECT_TRUE(fs::exists(out + "/est_sharp/poses_bounds.npy"));
   EXPECT_TRUE(fs::exists(out + "/est_sharp/sparse/0/images.bin"));
 
-  // 2. Blurry training views + sharp nv/ (mode blurry): reported, not required to register.
+  // 2. Blurry training views + sharp nv/ (mode blurry): every view must register (RunColmap
+  // reruns the mapper while some are missing) and the model must be close to the truth.
   ColmapRunOptions blurry;
   blurry.workspace = out + "/work_blurry";
   blurry.output_dir = out + "/est_blurry";
@@ -77,18 +80,22 @@ TEST(ColmapE2e, SharpViewsRegisterAccuratelyAndBlurryOnesAreReported) {
   try {
     rb = RunColmap(dir, blurry);
   } catch (const std::exception& e) {
-    std::printf("{\"colmap_e2e\":\"blurry\",\"error\":\"%s\"}\n", e.what());
-    return;
+    FAIL() << "colmap failed on the blurry views: " << e.what();
   }
-  if (rb.registered.size() >= 3) {
-    GtComparison cb = CompareToGroundTruth(rb.scene, gt);
-    std::printf("{\"colmap_e2e\":\"blurry\",\"registered\":%zu,\"of\":%zu,\"ate\":%.6g,\"ate_rel\":%.4g,"
-                "\"rot_deg\":%.4g,\"train_ate\":%.6g,\"test_ate\":%.6g}\n",
-                rb.registered.size(), rb.image_names.size(), cb.all.ate_rmse, cb.all.ate_rmse / spread,
-                cb.all.rotation_mean_deg, cb.train.ate_rmse, cb.test.ate_rmse);
-    // Blurry views are allowed to be worse, but a registered model must not be garbage.
-    EXPECT_LT(cb.all.ate_rmse, 0.3 * spread);
-  }
+  std::printf("{\"colmap_e2e\":\"blurry\",\"registered\":%zu,\"of\":%zu,\"mapper_attempts\":%d}\n",
+              rb.registered.size(), rb.image_names.size(), rb.mapper_attempts);
+  EXPECT_TRUE(rb.failed.empty()) << rb.failed.size() << " of " << rb.image_names.size()
+                                 << " blurry views did not register";
+  ASSERT_GE(rb.registered.size(), 3u) << "too few blurry views registered to compare poses";
+  GtComparison cb = CompareToGroundTruth(rb.scene, gt);
+  std::printf("{\"colmap_e2e\":\"blurry\",\"ate\":%.6g,\"ate_rel\":%.4g,\"rot_deg\":%.4g,"
+              "\"train_ate\":%.6g,\"test_ate\":%.6g}\n",
+              cb.all.ate_rmse, cb.all.ate_rmse / spread, cb.all.rotation_mean_deg,
+              cb.train.ate_rmse, cb.test.ate_rmse);
+  // Blurry views are allowed to be worse than sharp ones, but not garbage (see the header).
+  EXPECT_LT(cb.all.ate_rmse, 0.3 * spread);
+  EXPECT_LT(cb.all.rotation_mean_deg, 2.0);
+  EXPECT_TRUE(rb.wrote_pose_files);
 }
 
 TEST(ColmapE2e, MissingProgramIsAClearUserError) {

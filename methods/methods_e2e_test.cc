@@ -45,7 +45,9 @@ TEST(TrainE2e, NerfReducesLossAndBeatsInitialPsnr) {
               training["first_probe_psnr"].get<double>(), training["last_probe_psnr"].get<double>(),
               outcome.results["mean"]["psnr"].get<double>(),
               outcome.results["timings"]["train_seconds"].get<double>());
-  EXPECT_LT(training["last_loss"].get<double>(), 0.8 * training["first_loss"].get<double>());
+  // Measured (2 cores, shared): loss 0.0303 -> 0.0156 (x0.52), probe PSNR 14.18 -> 16.04 dB
+  // (+1.86), test PSNR 16.16 (+1.98 over the first probe), 8.3 s of training.
+  EXPECT_LT(training["last_loss"].get<double>(), 0.65 * training["first_loss"].get<double>());
   EXPECT_GT(training["last_probe_psnr"].get<double>(),
             training["first_probe_psnr"].get<double>() + 1.5);
   EXPECT_GT(outcome.results["mean"]["psnr"].get<double>(),
@@ -58,20 +60,30 @@ TEST(TrainE2e, BadNerfWithSevenVirtualCamerasTrains) {
   request.scene_dir = BlurryPlaneScene();
   request.out_dir = wsnerf::testing::MakeTempDir("e2e_bad_nerf");
   request.preset = "tiny";
-  request.overrides = {"iterations=30", "trajectory.num_virtual_cameras=7",
-                       "sampler.num_patches=1", "probe_every=30"};
+  // 100 iterations: at 30 the loss fell by 0.5% (0.03002 -> 0.02988, +0.28 dB), within noise.
+  request.overrides = {"iterations=100", "trajectory.num_virtual_cameras=7",
+                       "sampler.num_patches=1", "probe_every=100"};
   RunOutcome outcome = RunMethod(request);
   const Json& training = outcome.results["training"];
   const Json& timings = outcome.results["timings"];
   std::printf("{\"bench\":\"train_e2e\",\"method\":\"bad-nerf\",\"virtual_cameras\":7,"
               "\"pixels_per_iteration\":%d,\"rays_per_s\":%.0f,\"train_seconds\":%.2f,"
-              "\"iterations\":%d}\n",
+              "\"iterations\":%d,\"first_loss\":%.5f,\"last_loss\":%.5f,"
+              "\"first_probe_psnr\":%.3f,\"last_probe_psnr\":%.3f}\n",
               training["rays_per_iteration"].get<int>() / 7,
               timings["rays_per_second"].get<double>(), timings["train_seconds"].get<double>(),
-              training["iterations"].get<int>());
+              training["iterations"].get<int>(), training["first_loss"].get<double>(),
+              training["last_loss"].get<double>(), training["first_probe_psnr"].get<double>(),
+              training["last_probe_psnr"].get<double>());
   EXPECT_EQ(training["virtual_cameras"], 7);
-  EXPECT_LT(training["last_loss"].get<double>(), training["first_loss"].get<double>());
-  EXPECT_GT(training["last_probe_psnr"].get<double>(), training["first_probe_psnr"].get<double>());
+  // Measured at 100 iterations: loss 0.02992 -> 0.02681 (x0.896), probe PSNR 14.18 -> 14.79 dB
+  // (+0.61), test PSNR 14.78 (+0.60); 60 iterations gave x0.95 and +0.47 dB. The bounds keep about
+  // half of each measured change.
+  EXPECT_LT(training["last_loss"].get<double>(), 0.95 * training["first_loss"].get<double>());
+  EXPECT_GT(training["last_probe_psnr"].get<double>(),
+            training["first_probe_psnr"].get<double>() + 0.3);
+  EXPECT_GT(outcome.results["mean"]["psnr"].get<double>(),
+            training["first_probe_psnr"].get<double>() + 0.3);
 }
 
 }  // namespace

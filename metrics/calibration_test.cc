@@ -13,6 +13,7 @@
 #include "core/image_io.h"
 #include "core/testing.h"
 #include "metrics/arniqa.h"
+#include "metrics/gray_ssim_reference_test.h"
 #include "metrics/niqe.h"
 #include "metrics/psnr.h"
 #include "metrics/ssim.h"
@@ -125,6 +126,37 @@ TEST(Calibration, SsimAndPsnrVariantsMatchTheReferenceTable) {
   }
 }
 
+// The CSV's pyiqa_ssim_Y row (pyiqa `ssim`: Y of YIQ, ReLU on the cs map) checks the direct
+// reference of gray_ssim_reference_test.h, which then checks ssim_matlab on the same pairs: the
+// two differ only in the gray weights and the ReLU, so ssim_matlab gets an independent check
+// on real images.
+TEST(Calibration, DirectGraySsimReferenceMatchesPyiqaSsimY) {
+  const auto table = ReadVariantsCsv();
+  ASSERT_TRUE(table.count("pyiqa_ssim_Y")) << "row pyiqa_ssim_Y not in the CSV";
+  for (const std::string& name : kImages) {
+    const Pair& p = Pairs().at(name);
+    const double got = testing::ReferenceGraySsim(p.dist, p.ref, testing::PyiqaSsimY());
+    const double want = table.at("pyiqa_ssim_Y").at(name);
+    // Measured: |ours - CSV| <= 2.1e-6 (I03; the others <= 5e-7, the CSV's 6-decimal rounding).
+    // ssim_matlab (MATLAB weights, no ReLU) is 3.9e-4 away on I03; dropping the ReLU alone fails
+    // I03, I08 and I19; YIQ weights in ssim_matlab's place move I03 by 1.5e-5.
+    EXPECT_NEAR(got, want, 5e-6) << name;
+    std::printf("{\"calibration\":\"pyiqa_ssim_Y\",\"image\":\"%s\",\"ours\":%.7f,"
+                "\"reference\":%.6f}\n", name.c_str(), got, want);
+  }
+}
+
+TEST(Calibration, SsimMatlabMatchesTheDirectReferenceOnTheTid2013Pairs) {
+  for (const std::string& name : kImages) {
+    const Pair& p = Pairs().at(name);
+    const double want = testing::ReferenceGraySsim(p.dist, p.ref, testing::MatlabSsimIndex());
+    const double got = Ssim(p.dist, p.ref, SsimConvention::kMatlab);
+    EXPECT_NEAR(got, want, 1e-10) << name;  // measured: |diff| <= 5.2e-14 (I19), round-off
+    std::printf("{\"calibration\":\"ssim_matlab\",\"image\":\"%s\",\"ours\":%.10f,"
+                "\"reference\":%.10f,\"diff\":%.2g}\n", name.c_str(), got, want, got - want);
+  }
+}
+
 NiqeModel OfficialModel() { return ReadNiqeModel(testing::SharedData("niqe/modelparameters.mat")); }
 
 TEST(Calibration, NiqeOfficialMatlabOnI04) {
@@ -140,7 +172,12 @@ TEST(Calibration, NiqeBaboonYcbcr) {
   o.gray = NiqeGray::kYcbcrY;
   const double q = Niqe(img, OfficialModel(), o);
   std::printf("{\"calibration\":\"niqe_baboon_y\",\"ours\":%.10f,\"reference\":5.72957338}\n", q);
-  EXPECT_NEAR(q, 5.72957338, 1e-3 * 5.72957338);
+  // The reference is BasicSR's quoted MATLAB R2021a value (notes/metrics.md 3), not a run of
+  // ours. Measured: 5.7297110765, 1.377e-4 above it (2.4e-5 relative); the cause is not found
+  // (I04 with rgb2gray matches to 1e-12, so it is in the Y input or in the step issue 14 item 7
+  // looks for). The bound is 2.2x that: the model's covariance scaled by 1.001 moves NIQE by
+  // 1.9e-3 and fails here (the earlier 1e-3 relative bound, 5.7e-3, let it through).
+  EXPECT_NEAR(q, 5.72957338, 3e-4);
 }
 
 TEST(Calibration, NiqeFitOnReferencesRanksDistortedWorse) {

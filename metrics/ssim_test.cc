@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "metrics/gray_ssim_reference_test.h"
 
 namespace wsnerf {
 namespace {
@@ -102,16 +103,20 @@ TEST(Ssim, MatchesBruteForceForEveryBorderAndWindow) {
   }
 }
 
-TEST(Ssim, MatlabConventionUsesRoundedGray) {
-  // A gray image (R = G = B) maps to round(255 x) because the rgb2gray weights sum to 1.
+// ssim_matlab against the direct reference of gray_ssim_reference_test.h (MATLAB ssim_index.m's
+// definitions summed per window, sharing no code with ssim.cc), on a colour image so that the
+// rgb2gray weights and both roundings matter. The calibration test checks the same reference
+// against pyiqa's numbers.
+TEST(Ssim, MatlabConventionMatchesADirectReference) {
   at::manual_seed(4);
-  const at::Tensor g = at::round(at::rand({24, 24, 1}, at::kDouble) * 255) / 255;
-  const at::Tensor h = at::round(at::rand({24, 24, 1}, at::kDouble) * 255) / 255;
-  SsimParams p;  // Gaussian 11 valid on 0..255 values, L = 255
-  p.value_scale = 255.0;
-  p.data_range = 255.0;
-  EXPECT_NEAR(Ssim(g.repeat({1, 1, 3}), h.repeat({1, 1, 3}), SsimConvention::kMatlab),
-              Ssim(g, h, p), 1e-9);
+  const at::Tensor g = at::rand({24, 29, 3}, at::kDouble);
+  const at::Tensor h = (g + 0.15 * at::randn({24, 29, 3}, at::kDouble)).clamp(0, 1);
+  const double want = testing::ReferenceGraySsim(g, h, testing::MatlabSsimIndex());
+  EXPECT_NEAR(Ssim(g, h, SsimConvention::kMatlab), want, 1e-12);
+  // A gray image (R = G = B) maps to round(255 x) because the rgb2gray weights sum to 1.
+  const at::Tensor g1 = g.select(2, 0).unsqueeze(2), h1 = h.select(2, 0).unsqueeze(2);
+  EXPECT_NEAR(Ssim(g1.repeat({1, 1, 3}), h1.repeat({1, 1, 3}), SsimConvention::kMatlab),
+              testing::ReferenceGraySsim(g1, h1, testing::MatlabSsimIndex()), 1e-12);
 }
 
 TEST(Ssim, RejectsBadInput) {
