@@ -40,7 +40,7 @@ double RmsSpread(const Scene& s) {
   return std::sqrt(sum / s.views.size());
 }
 
-TEST(ColmapE2e, SharpViewsRegisterAccuratelyAndBlurryOnesAreReported) {
+TEST(ColmapE2e, SharpAndBlurryViewsRegisterAccurately) {
   try {
     DetectColmapVersion("colmap");
   } catch (const std::exception& e) {
