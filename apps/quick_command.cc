@@ -17,6 +17,7 @@
 #include "datasets/generator.h"
 #endif
 #ifdef WSNERF_HAVE_REPORTS
+#include "reports/html_report.h"
 #include "reports/runner.h"
 #include "reports/tables.h"
 #endif
@@ -42,7 +43,7 @@ constexpr const char* kQuickMatrix = R"({
     {"name": "motion",  "root": "data/motion/test"},
     {"name": "real",    "root": "data/real/test", "methods": ["nerf"]}
   ],
-  "methods": ["nerf", "bad-nerf", "sharp-oracle", "deepdeblurrf", "ws-nerf"],
+  "methods": ["nerf", "bad-nerf", "deblur-nerf", "sharp-oracle", "deepdeblurrf", "ws-nerf"],
   "seeds": [0]
 })";
 
@@ -175,6 +176,9 @@ int RunQuickCommand(int argc, char** argv) {
                                        ReadPaperTables(paper));
     std::printf("%s\ntables written to %s/ (md, tex, csv, per_scene.md)\n", md.c_str(),
                 (root / "tables").c_str());
+    const HtmlReportResult report =
+        WriteHtmlReport(runs_dir, (root / "tables").string(), ReadPaperTables(paper), {});
+    std::printf("report: %s (open it in a browser; self-contained)\n", report.path.c_str());
     std::printf("quick finished in %s\n", FormatDuration(timer.ElapsedSeconds()).c_str());
     if (failed > 0) {
       std::fprintf(stderr, "%d job(s) failed; their logs are named above\n", failed);

@@ -59,6 +59,16 @@ const std::vector<MethodInfo>& Methods() {
          (*trainer)["training_images"] = "blurry";
        },
        NoSceneRequirement, nullptr},
+      {"deblur-nerf",
+       "Deblur-NeRF: deformable sparse kernel (per-view embedding + MLP: 5 rays per pixel with "
+       "learned pixel and origin offsets, softmax weights, summed in linear radiance); test views "
+       "from the unmodified rays",
+       [](Json* trainer, Json*) {
+         (*trainer)["blur_model"] = false;
+         (*trainer)["blur_kernel"] = "dsk";
+         (*trainer)["training_images"] = "blurry";
+       },
+       NoSceneRequirement, nullptr},
       {"sharp-oracle",
        "Upper bound: trained on the sharp ground truth of the training views (images_test/)",
        [](Json* trainer, Json*) {

@@ -1,8 +1,9 @@
 #pragma once
 // The method registry (SPEC sections 1 and 6): each method or ablation is a named configuration
 // of the ws_nerf engine, i.e. a change to the resolved trainer config plus optional TrainerHooks.
-// Registered here: nerf, bad-nerf, sharp-oracle. WS-NeRF, its ablations, deblur-nerf and
-// deepdeblurrf join by adding a row to Methods() (methods/method_registry.cc).
+// Registered here: nerf, bad-nerf, deblur-nerf, sharp-oracle; with the controller library
+// deepdeblurrf, WS-NeRF and its ablations. A method joins by adding a row to Methods()
+// (methods/method_registry.cc).
 
 #include <functional>
 #include <memory>

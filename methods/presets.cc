@@ -30,6 +30,9 @@ Json TrainPreset(const std::string& name) {
     // set for 200k steps): at 5e-4 the offsets reached RMS 0.0007 of the true blur's 0.023 in 600
     // steps and bad-nerf gained 0.04 dB over nerf; at 5e-3 -> 1e-3 +0.77 dB, at 1e-2 -> 2e-3
     // +0.69 dB (quick motion test scene).
+    // The deformable kernel's rate (deblur-nerf) is 10x the official 5e-4 likewise; not tuned:
+    // 5e-3 -> 1e-3 gave 18.50 dB / SSIM 0.333 on the quick motion test scene 0 (nerf 19.53,
+    // bad-nerf 20.32 dB / 0.521), the probe view flat after step 300.
     // The occupancy threshold stays 0.01 (an opacity per step of (far - near) / 48), which skips
     // nothing here: the room scenes stay foggy within 600 steps (median cell 0.06 per step, the
     // untrained field 0.045). Skipping the fog costs quality: threshold 0.05 gave 31-40 samples
@@ -46,6 +49,7 @@ Json TrainPreset(const std::string& name) {
       "trajectory": {"num_virtual_cameras": 5},
       "lr_mlp_init": 1e-2, "lr_mlp_final": 3e-3, "lr_grid_final": 3e-3,
       "lr_pose_init": 5e-3, "lr_pose_final": 1e-3,
+      "lr_kernel_init": 5e-3, "lr_kernel_final": 1e-3,
       "checkpoint_every": 200, "log_every": 10, "probe_every": 100
     })");
   }

@@ -271,9 +271,11 @@ RunOutcome RunMethod(const RunRequest& request) {
         {"last_loss", summary.last_loss},
         {"first_probe_psnr", std::isfinite(summary.first_probe_psnr) ? Json(summary.first_probe_psnr) : Json(nullptr)},
         {"last_probe_psnr", std::isfinite(summary.last_probe_psnr) ? Json(summary.last_probe_psnr) : Json(nullptr)},
-        {"rays_per_iteration", used.sampler.RaysPerBatch() *
-                                   (used.blur_model ? used.trajectory.num_virtual_cameras : 1)},
+        {"rays_per_iteration", used.sampler.RaysPerBatch() * used.RaysPerPixel()},
         {"virtual_cameras", used.blur_model ? used.trajectory.num_virtual_cameras : 1},
+        {"blur_kernel", BlurKernelName(used.blur_kernel)},
+        {"kernel_points",
+         used.blur_kernel == BlurKernel::kNone ? 0 : used.kernel.num_points},
         {"precision", PrecisionJson(used.field.precision, used.device)},
         {"learning_rates",
          {{"mlp", {used.lr_mlp_init, used.lr_mlp_final}},

@@ -70,6 +70,16 @@ TEST(RunConfig, MethodsPresetsAndOverridesResolve) {
   EXPECT_EQ(bad["trainer"]["trajectory"]["num_virtual_cameras"], 5);  // tiny preset
   request.overrides.push_back("trainer.trajectory.num_virtual_cameras=3");
   EXPECT_EQ(ResolveRunConfig(request)["trainer"]["trajectory"]["num_virtual_cameras"], 3);
+  request.method = "deblur-nerf";
+  Json deblur = ResolveRunConfig(request);
+  EXPECT_EQ(deblur["trainer"]["blur_model"], false);
+  EXPECT_EQ(deblur["trainer"]["blur_kernel"], "dsk");
+  EXPECT_EQ(deblur["trainer"]["kernel"]["num_points"], 5);
+  request.overrides.push_back("trainer.kernel.num_points=3");
+  EXPECT_EQ(ResolveRunConfig(request)["trainer"]["kernel"]["num_points"], 3);
+  request.overrides.push_back("trainer.blur_model=true");  // two blur models: rejected
+  EXPECT_THROW(ResolveRunConfig(request), UserError);
+  request.overrides.resize(request.overrides.size() - 2);
   request.method = "sharp-oracle";
   EXPECT_EQ(ResolveRunConfig(request)["trainer"]["training_images"], "sharp");
   // Hash: stable, and sensitive to every setting.

@@ -29,6 +29,10 @@ void TrainerOptions::Check() const {
   render.Check();
   occupancy.Check();
   trajectory.Check();
+  kernel.Check();
+  WSNERF_USER_CHECK(!(blur_model && blur_kernel != BlurKernel::kNone),
+                    "trainer.blur_model (BAD-NeRF trajectories) and trainer.blur_kernel '",
+                    BlurKernelName(blur_kernel), "' are two blur models: choose one");
   WSNERF_USER_CHECK(training_images == "blurry" || training_images == "sharp",
                     "trainer.training_images must be 'blurry' or 'sharp', got '",
                     training_images, "'");
@@ -39,6 +43,8 @@ void TrainerOptions::Check() const {
   CheckPositive(lr_grid_final, "lr_grid_final");
   CheckPositive(lr_pose_init, "lr_pose_init");
   CheckPositive(lr_pose_final, "lr_pose_final");
+  CheckPositive(lr_kernel_init, "lr_kernel_init");
+  CheckPositive(lr_kernel_final, "lr_kernel_final");
   WSNERF_USER_CHECK(adam_beta1 >= 0 && adam_beta1 < 1 && adam_beta2 >= 0 && adam_beta2 < 1,
                     "trainer.adam_beta1/2 must be in [0, 1)");
   CheckPositive(adam_eps, "adam_eps");
@@ -49,6 +55,12 @@ void TrainerOptions::Check() const {
                     "param_check_every >= 1");
   WSNERF_USER_CHECK(device == "cpu" || device == "cuda",
                     "trainer.device must be 'cpu' or 'cuda', got '", device, "'");
+}
+
+int TrainerOptions::RaysPerPixel() const {
+  if (blur_model) return trajectory.num_virtual_cameras;
+  if (blur_kernel == BlurKernel::kDeformableSparse) return kernel.num_points;
+  return 1;
 }
 
 Json TrainerOptionsToJson(const TrainerOptions& o) {
@@ -93,6 +105,21 @@ Json TrainerOptionsToJson(const TrainerOptions& o) {
                      {"num_virtual_cameras", o.trajectory.num_virtual_cameras},
                      {"anchor_middle", o.trajectory.anchor_middle},
                      {"initial_noise", o.trajectory.initial_noise}};
+  const DeformableKernelOptions& k = o.kernel;
+  Json kernel = {{"num_points", k.num_points},
+                 {"view_embedding", k.view_embedding},
+                 {"point_frequencies", k.point_frequencies},
+                 {"pixel_frequencies", k.pixel_frequencies},
+                 {"hidden_layers", k.hidden_layers},
+                 {"hidden_width", k.hidden_width},
+                 {"window", k.window},
+                 {"init_radius", k.init_radius},
+                 {"jitter", k.jitter},
+                 {"origin_scale", k.origin_scale},
+                 {"anchor_first_point", k.anchor_first_point},
+                 {"align_weight", k.align_weight},
+                 {"align_end_fraction", k.align_end_fraction},
+                 {"start_fraction", k.start_fraction}};
   return {{"iterations", o.iterations},
           {"sampler",
            {{"patch_size", o.sampler.patch_size}, {"num_patches", o.sampler.num_patches}}},
@@ -106,12 +133,16 @@ Json TrainerOptionsToJson(const TrainerOptions& o) {
           {"training_images", o.training_images},
           {"blur_model", o.blur_model},
           {"trajectory", trajectory},
+          {"blur_kernel", BlurKernelName(o.blur_kernel)},
+          {"kernel", kernel},
           {"lr_mlp_init", o.lr_mlp_init},
           {"lr_mlp_final", o.lr_mlp_final},
           {"lr_grid_init", o.lr_grid_init},
           {"lr_grid_final", o.lr_grid_final},
           {"lr_pose_init", o.lr_pose_init},
           {"lr_pose_final", o.lr_pose_final},
+          {"lr_kernel_init", o.lr_kernel_init},
+          {"lr_kernel_final", o.lr_kernel_final},
           {"adam_beta1", o.adam_beta1},
           {"adam_beta2", o.adam_beta2},
           {"adam_eps", o.adam_eps},
@@ -203,12 +234,38 @@ void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOpt
     x.Read("initial_noise", &o->trajectory.initial_noise);
     x.Finish();
   }
+  {
+    std::string name = BlurKernelName(o->blur_kernel);
+    r.Read("blur_kernel", &name);
+    o->blur_kernel = ParseBlurKernel(name, context + ": blur_kernel");
+  }
+  {
+    JsonObjectReader x = r.Child("kernel");
+    DeformableKernelOptions& k = o->kernel;
+    x.Read("num_points", &k.num_points);
+    x.Read("view_embedding", &k.view_embedding);
+    x.Read("point_frequencies", &k.point_frequencies);
+    x.Read("pixel_frequencies", &k.pixel_frequencies);
+    x.Read("hidden_layers", &k.hidden_layers);
+    x.Read("hidden_width", &k.hidden_width);
+    x.Read("window", &k.window);
+    x.Read("init_radius", &k.init_radius);
+    x.Read("jitter", &k.jitter);
+    x.Read("origin_scale", &k.origin_scale);
+    x.Read("anchor_first_point", &k.anchor_first_point);
+    x.Read("align_weight", &k.align_weight);
+    x.Read("align_end_fraction", &k.align_end_fraction);
+    x.Read("start_fraction", &k.start_fraction);
+    x.Finish();
+  }
   r.Read("lr_mlp_init", &o->lr_mlp_init);
   r.Read("lr_mlp_final", &o->lr_mlp_final);
   r.Read("lr_grid_init", &o->lr_grid_init);
   r.Read("lr_grid_final", &o->lr_grid_final);
   r.Read("lr_pose_init", &o->lr_pose_init);
   r.Read("lr_pose_final", &o->lr_pose_final);
+  r.Read("lr_kernel_init", &o->lr_kernel_init);
+  r.Read("lr_kernel_final", &o->lr_kernel_final);
   r.Read("adam_beta1", &o->adam_beta1);
   r.Read("adam_beta2", &o->adam_beta2);
   r.Read("adam_eps", &o->adam_eps);

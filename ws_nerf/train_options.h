@@ -8,6 +8,7 @@
 
 #include "core/json_config.h"
 #include "ws_nerf/camera_trajectory.h"
+#include "ws_nerf/deformable_kernel.h"
 #include "ws_nerf/field.h"
 #include "ws_nerf/occupancy_grid.h"
 #include "ws_nerf/patch_sampler.h"
@@ -38,6 +39,11 @@ struct TrainerOptions {
   // BAD-NeRF blur formation (virtual cameras along a learned exposure trajectory).
   bool blur_model = false;
   TrajectoryOptions trajectory;
+  // Deblur-NeRF blur formation (JSON "blur_kernel": "none" | "dsk"): K rays per pixel from a
+  // learned deformable sparse kernel, weighted in linear radiance (deformable_kernel.h). Excludes
+  // blur_model.
+  BlurKernel blur_kernel = BlurKernel::kNone;
+  DeformableKernelOptions kernel;
   // Learning rates, decayed exponentially from *_init to *_final over the iterations.
   double lr_mlp_init = 5e-4;
   double lr_mlp_final = 5e-5;
@@ -47,6 +53,10 @@ struct TrainerOptions {
   // Trajectory offsets (BAD-NeRF: same rate as the field).
   double lr_pose_init = 5e-4;
   double lr_pose_final = 5e-5;
+  // Deformable kernel (MLP, view embeddings, canonical points; the official code: the field's
+  // rate).
+  double lr_kernel_init = 5e-4;
+  double lr_kernel_final = 5e-5;
   // Adam.
   double adam_beta1 = 0.9;
   double adam_beta2 = 0.99;
@@ -67,6 +77,8 @@ struct TrainerOptions {
   std::string device = "cpu";
 
   void Check() const;
+  // Rays rendered per pixel: virtual cameras (blur_model), kernel points (blur_kernel) or 1.
+  int RaysPerPixel() const;
 };
 
 Json TrainerOptionsToJson(const TrainerOptions& options);

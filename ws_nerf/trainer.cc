@@ -22,7 +22,7 @@
 namespace wsnerf {
 namespace {
 
-constexpr int kGroupGrid = 0, kGroupMlp = 1, kGroupPose = 2;
+constexpr int kGroupGrid = 0, kGroupMlp = 1;
 
 at::Tensor ReadSrgb(const std::string& path) {
   Image image = ToSrgb(ReadImage(path));
@@ -152,6 +152,10 @@ Trainer::Trainer(const Scene& scene, const TrainerOptions& options, uint64_t see
         static_cast<int>(train_views_.size()), options_.trajectory, seed_ ^ 0x7472616aULL);
     if (options_.trajectory.anchor_middle) trajectories_->AnchorMiddle();
   }
+  if (options_.blur_kernel == BlurKernel::kDeformableSparse) {
+    kernel_ = std::make_shared<DeformableKernel>(static_cast<int>(train_views_.size()),
+                                                 options_.kernel, seed_ ^ 0x64736b6eULL);
+  }
 
   std::vector<torch::optim::OptimizerParamGroup> groups;
   auto adam = [&](double lr) {
@@ -163,8 +167,13 @@ Trainer::Trainer(const Scene& scene, const TrainerOptions& options, uint64_t see
   groups.emplace_back(field_->GridParameters(), adam(options_.lr_grid_init));
   groups.emplace_back(field_->MlpParameters(), adam(options_.lr_mlp_init));
   if (trajectories_) {
+    pose_group_ = static_cast<int>(groups.size());
     groups.emplace_back(std::vector<at::Tensor>{trajectories_->parameters()},
                         adam(options_.lr_pose_init));
+  }
+  if (kernel_) {
+    kernel_group_ = static_cast<int>(groups.size());
+    groups.emplace_back(kernel_->parameters(), adam(options_.lr_kernel_init));
   }
   optimizer_ = std::make_unique<torch::optim::Adam>(
       groups, torch::optim::AdamOptions(options_.lr_mlp_init));
@@ -218,8 +227,12 @@ void Trainer::SetLearningRates() {
   const int64_t total = options_.iterations;
   set(kGroupGrid, ExponentialDecay(options_.lr_grid_init, options_.lr_grid_final, step_, total));
   set(kGroupMlp, ExponentialDecay(options_.lr_mlp_init, options_.lr_mlp_final, step_, total));
-  if (trajectories_) {
-    set(kGroupPose, ExponentialDecay(options_.lr_pose_init, options_.lr_pose_final, step_, total));
+  if (pose_group_ >= 0) {
+    set(pose_group_, ExponentialDecay(options_.lr_pose_init, options_.lr_pose_final, step_, total));
+  }
+  if (kernel_group_ >= 0) {
+    set(kernel_group_,
+        ExponentialDecay(options_.lr_kernel_init, options_.lr_kernel_final, step_, total));
   }
 }
 
@@ -244,6 +257,19 @@ void Trainer::CheckParametersFinite(const char* when) {
   if (trajectories_ && !at::isfinite(trajectories_->parameters()).all().item<bool>()) {
     Diverged(fmt::format("trajectory offsets hold NaN/Inf ({})", when));
   }
+  if (kernel_) {
+    for (const auto& item : kernel_->named_parameters()) {
+      if (!at::isfinite(item.value()).all().item<bool>()) {
+        Diverged(fmt::format("kernel parameter '{}' holds NaN/Inf ({})", item.key(), when));
+      }
+    }
+  }
+}
+
+bool Trainer::KernelActiveAt(int64_t step) const {
+  if (!kernel_) return false;
+  return step >= static_cast<int64_t>(std::ceil(options_.kernel.start_fraction *
+                                                static_cast<double>(options_.iterations)));
 }
 
 double Trainer::Step() {
@@ -256,10 +282,20 @@ double Trainer::Step() {
     occupancy_->UpdateEveryNSteps(*field_, step_, RenderStepSize(options_.render));
   }
   PatchBatch batch = sampler_->Sample();
-  Rays rays = MakeBatchRays(batch, cameras_, trajectories_.get());
-  const int n = trajectories_ ? options_.trajectory.num_virtual_cameras : 1;
+  // Deblur-NeRF: K rays per pixel from the kernel (after its start); point 0 is the reference.
+  const bool use_kernel = KernelActiveAt(step_);
+  KernelOutput kernel;
+  Rays rays;
+  if (use_kernel) {
+    kernel = kernel_->ForBatch(batch, cameras_, /*jitter=*/true);
+    rays = KernelBatchRays(batch, cameras_, kernel);
+  } else {
+    rays = MakeBatchRays(batch, cameras_, trajectories_.get());
+  }
+  const int n = trajectories_ ? options_.trajectory.num_virtual_cameras
+                              : (use_kernel ? static_cast<int>(kernel.NumPoints()) : 1);
   RenderOptions render = options_.render;
-  render.rays_per_background = n;  // the n virtual-camera rays of a pixel are consecutive
+  render.rays_per_background = n;  // the n rays of a pixel (virtual cameras, kernel points)
   render.prune = prune_schedule_.OptionsAt(step_);
   RenderOutput out = Render(*field_, rays, render,
                             options_.use_occupancy ? occupancy_.get() : nullptr);
@@ -268,7 +304,9 @@ double Trainer::Step() {
   const int64_t p = batch.NumPatches(), s = batch.patch_size;
   PatchRenders renders;
   renders.num_virtual_cameras = n;
-  renders.blurry_linear = MeanOverVirtualCameras(out.rgb, n).view({p, s, s, 3});
+  renders.blurry_linear =
+      (use_kernel ? WeightedOverPoints(out.rgb, kernel.weights) : MeanOverVirtualCameras(out.rgb, n))
+          .view({p, s, s, 3});
   renders.sharp_linear = SelectVirtualCamera(out.rgb, n, mid).view({p, s, s, 3});
   renders.blurry = EncodeSrgbForLoss(renders.blurry_linear);
   renders.sharp = n == 1 ? renders.blurry : EncodeSrgbForLoss(renders.sharp_linear);
@@ -287,6 +325,20 @@ double Trainer::Step() {
     at::Tensor reg = options_.trajectory_reg_weight * control.pow(2).sum(-1).mean();
     terms["loss_reg"] = reg.item<double>();
     loss = loss + reg;
+  }
+  if (use_kernel) {
+    at::NoGradGuard no_grad;
+    at::Tensor w = kernel.weights.detach();
+    terms["kernel_weight_ref"] = w.select(1, 0).mean().item<double>();
+    terms["kernel_weight_max"] = std::get<0>(w.max(1)).mean().item<double>();
+    terms["kernel_offset_px"] = kernel.pixel_offsets.detach().norm(2, -1).mean().item<double>();
+  }
+  if (use_kernel && options_.kernel.align_weight > 0 && !options_.kernel.anchor_first_point &&
+      step_ < static_cast<int64_t>(options_.kernel.align_end_fraction *
+                                   static_cast<double>(options_.iterations))) {
+    at::Tensor align = options_.kernel.align_weight * kernel.align;
+    terms["loss_align"] = align.item<double>();
+    loss = loss + align;
   }
   const auto hook_start = Clock::now();
   for (const LossTerm& term : hooks_->ExtraLoss(batch, renders, step_, *this)) {
@@ -327,8 +379,9 @@ void Trainer::WriteTelemetry(double loss, const std::map<std::string, double>& e
   };
   record["lr_grid"] = lr(kGroupGrid);
   record["lr_mlp"] = lr(kGroupMlp);
+  if (kernel_group_ >= 0) record["lr_kernel"] = lr(kernel_group_);
   if (trajectories_) {
-    record["lr_pose"] = lr(kGroupPose);
+    record["lr_pose"] = lr(pose_group_);
     at::NoGradGuard no_grad;
     record["trajectory_offset_rms"] =
         trajectories_->parameters().pow(2).mean().sqrt().item<double>();
@@ -363,6 +416,9 @@ void Trainer::SaveCheckpointTo(const std::string& path) {
   for (const auto& item : field_->named_buffers()) data.tensors["buffer." + item.key()] = item.value();
   data.tensors["occupancy.values"] = occupancy_->values();
   if (trajectories_) data.tensors["trajectories"] = trajectories_->parameters();
+  if (kernel_) {
+    for (const auto& item : kernel_->named_parameters()) data.tensors["kernel." + item.key()] = item.value();
+  }
   data.tensors["rng.sampler"] = StringToTensor(sampler_->SaveState());
   {
     at::Generator gen = at::detail::getDefaultCPUGenerator();
@@ -405,6 +461,14 @@ void Trainer::Restore(const std::string& path) {
     WSNERF_FILE_CHECK(t.sizes() == trajectories_->parameters().sizes(), path,
                       "trajectory shape differs from the configuration");
     trajectories_->parameters().copy_(t);
+  }
+  if (kernel_) {
+    for (auto& item : kernel_->named_parameters()) {
+      at::Tensor& t = take("kernel." + item.key());
+      WSNERF_FILE_CHECK(t.sizes() == item.value().sizes(), path, "shape of 'kernel.", item.key(),
+                        "' differs from the configuration");
+      item.value().copy_(t);
+    }
   }
   sampler_->LoadState(TensorToString(take("rng.sampler")));
   {

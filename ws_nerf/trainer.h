@@ -1,8 +1,10 @@
 #pragma once
 // The radiance-field trainer (SPEC section 5 "Trainer"): patch batches -> rays of the training
-// cameras (n virtual cameras per pixel with the BAD-NeRF blur model) -> one Render call ->
+// cameras (n virtual cameras per pixel with the BAD-NeRF blur model, K kernel points with
+// Deblur-NeRF's deformable sparse kernel) -> one Render call ->
 // reconstruction loss (+ the hooks' loss terms) -> Adam with exponentially decayed learning
-// rates per parameter group (MLP weights, hash tables, trajectory offsets). Checkpoints every
+// rates per parameter group (MLP weights, hash tables, trajectory offsets or the kernel).
+// Checkpoints every
 // N steps and at the end into <run_dir>/checkpoints/latest.pt (atomic), resumed automatically;
 // NaN/Inf in the loss or the parameters stops with TrainingDivergedError and leaves the last
 // good checkpoint; a progress line and telemetry.jsonl. Method-specific behaviour plugs in
@@ -20,6 +22,7 @@
 #include "core/scene.h"
 #include "ws_nerf/blur_formation.h"
 #include "ws_nerf/camera_trajectory.h"
+#include "ws_nerf/deformable_kernel.h"
 #include "ws_nerf/train_options.h"
 #include "ws_nerf/trainer_hooks.h"
 
@@ -93,6 +96,10 @@ class Trainer : public TrainerAccess {
   double ProbePsnr();
 
   const TrainingCameras& cameras() const { return cameras_; }
+  // Deblur-NeRF's deformable sparse kernel (null unless trainer.blur_kernel is "dsk").
+  const DeformableKernel* kernel() const { return kernel_.get(); }
+  // Whether step `step` renders through the kernel (it starts after kernel.start_fraction).
+  bool KernelActiveAt(int64_t step) const;
   // Index in train_views() of a scene view, -1 when it is not a training view.
   int SlotOfView(int view) const;
   // The last recorded value of every telemetry scalar.
@@ -143,6 +150,9 @@ class Trainer : public TrainerAccess {
   std::shared_ptr<RadianceField> field_;
   std::unique_ptr<OccupancyGrid> occupancy_;
   std::unique_ptr<CameraTrajectories> trajectories_;
+  std::shared_ptr<DeformableKernel> kernel_;
+  int pose_group_ = -1;    // optimizer group of the trajectory offsets, -1 = none
+  int kernel_group_ = -1;  // optimizer group of the kernel, -1 = none
   std::unique_ptr<torch::optim::Adam> optimizer_;
   std::unique_ptr<TelemetryWriter> telemetry_;
   int probe_view_ = -1;   // scene view index with GT, or -1: slot 0 vs its target
