@@ -1,3 +1,5 @@
+# zlib: the MAT reader inflates compressed variables itself to validate them (core/mat_file.cc).
+find_package(ZLIB REQUIRED)
 wsnerf_library(wsnerf_core
   SOURCES
     atomic_file.cc camera.cc environment.cc image.cc image_io.cc json_config.cc logging.cc
@@ -5,7 +7,7 @@ wsnerf_library(wsnerf_core
   DEPS
     wsnerf_torch Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt
   PRIVATE_DEPS
-    PkgConfig::OIIO PkgConfig::MATIO OpenSSL::Crypto Threads::Threads ${CMAKE_DL_LIBS})
+    PkgConfig::OIIO PkgConfig::MATIO ZLIB::ZLIB OpenSSL::Crypto Threads::Threads ${CMAKE_DL_LIBS})
 
 # The git commit is resolved at every build (not at configure time, which goes stale).
 set(_git_commit_source ${CMAKE_BINARY_DIR}/generated/git_commit.cc)
@@ -29,3 +31,10 @@ wsnerf_test(wsnerf_core_test
   LABELS unit)
 
 wsnerf_benchmark(wsnerf_core_bench SOURCES image_bench.cc DEPS wsnerf_core)
+
+# libFuzzer targets (-DWSNERF_FUZZ=ON with clang; ci/fuzz.sh).
+wsnerf_fuzz(npy_fuzz SOURCES npy_fuzz.cc DEPS wsnerf_core)
+wsnerf_fuzz(safetensors_fuzz SOURCES safetensors_fuzz.cc DEPS wsnerf_core)
+wsnerf_fuzz(mat_file_fuzz SOURCES mat_file_fuzz.cc DEPS wsnerf_core)
+wsnerf_fuzz(json_config_fuzz SOURCES json_config_fuzz.cc DEPS wsnerf_core)
+wsnerf_fuzz(image_io_fuzz SOURCES image_io_fuzz.cc DEPS wsnerf_core)

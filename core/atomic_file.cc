@@ -25,12 +25,16 @@ std::string TempPathFor(const std::string& path) {
   return (p.parent_path() / name).string();
 }
 
-void FsyncFile(const std::string& path) {
+// fsync of a written temporary; false with errno set when the data did not reach the disk
+// (ENOSPC and EIO can surface only here on some file systems).
+bool FsyncFile(const std::string& path) {
   int fd = ::open(path.c_str(), O_RDONLY);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
-  }
+  if (fd < 0) return false;
+  const bool ok = ::fsync(fd) == 0;
+  const int saved = errno;
+  ::close(fd);
+  errno = saved;
+  return ok;
 }
 
 }  // namespace
@@ -54,7 +58,12 @@ void WriteFileAtomicWith(const std::string& path,
     fs::remove(temp, ec);
     throw;
   }
-  FsyncFile(temp);
+  if (!FsyncFile(temp)) {
+    const std::string reason = std::strerror(errno);
+    std::error_code ec;
+    fs::remove(temp, ec);
+    throw FileError(path, "cannot flush the written data to disk (" + reason + "); nothing was replaced");
+  }
   if (std::rename(temp.c_str(), path.c_str()) != 0) {
     const std::string reason = std::strerror(errno);
     std::error_code ec;
@@ -65,11 +74,29 @@ void WriteFileAtomicWith(const std::string& path,
 
 void WriteFileAtomic(const std::string& path, const std::string& contents) {
   WriteFileAtomicWith(path, [&](const std::string& temp) {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    WSNERF_FILE_CHECK(out.good(), temp, "cannot open for writing");
-    out.write(contents.data(), static_cast<std::streamsize>(contents.size()));
-    out.close();
-    WSNERF_FILE_CHECK(!out.fail(), temp, "write failed (disk full?)");
+    // POSIX calls, so that the reason (read-only folder, disk full, quota) reaches the message.
+    const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0) {
+      throw FileError(path, std::string("cannot create a file in its folder (") +
+                                std::strerror(errno) + ")");
+    }
+    size_t done = 0;
+    while (done < contents.size()) {
+      const ssize_t n = ::write(fd, contents.data() + done, contents.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) {
+        const std::string reason = n < 0 ? std::strerror(errno) : "no progress";
+        ::close(fd);
+        throw FileError(path, "write failed after " + std::to_string(done) + " of " +
+                                  std::to_string(contents.size()) + " bytes (" + reason +
+                                  "); the previous file, if any, is unchanged");
+      }
+      done += static_cast<size_t>(n);
+    }
+    if (::close(fd) != 0) {
+      throw FileError(path, std::string("write failed on close (") + std::strerror(errno) +
+                                "); the previous file, if any, is unchanged");
+    }
   });
 }
 

@@ -21,6 +21,9 @@ std::string OiioError(const OIIO::ImageInput* in) {
   return message;
 }
 
+// 8192 x 8192: far above any benchmark image (BlurRF: 600x400), far below a memory exhaustion.
+constexpr int64_t kMaxImagePixels = int64_t{1} << 26;
+
 bool IsFloatFormat(const OIIO::TypeDesc& type) {
   return type.basetype == OIIO::TypeDesc::FLOAT || type.basetype == OIIO::TypeDesc::HALF ||
          type.basetype == OIIO::TypeDesc::DOUBLE;
@@ -51,6 +54,10 @@ Image ReadImage(const std::string& path, const ImageReadOptions& options) {
   WSNERF_FILE_CHECK(width > 0 && height > 0 && width <= 65536 && height <= 65536, path,
                     "implausible image size ", width, "x", height);
   WSNERF_FILE_CHECK(channels >= 1 && channels <= 4, path, "unsupported channel count ", channels);
+  // A header may declare any size; a few bytes of a compressed file can claim gigabytes. Decoding
+  // holds two float copies, so the cap keeps a hostile file from exhausting memory.
+  WSNERF_FILE_CHECK(static_cast<int64_t>(width) * height <= kMaxImagePixels, path, "image of ",
+                    width, "x", height, " exceeds the limit of ", kMaxImagePixels, " pixels");
   std::vector<float> pixels(static_cast<size_t>(width) * height * channels);
   const bool ok = in->read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, pixels.data());
   WSNERF_FILE_CHECK(ok, path, "corrupt or truncated image: ", OiioError(in.get()));
@@ -121,6 +128,16 @@ void WriteImage(const std::string& path, const Image& image, const ImageWriteOpt
     const std::string error = ok ? "" : out->geterror();
     ok = out->close() && ok;
     WSNERF_FILE_CHECK(ok, path, "cannot write image: ", error);
+    // OpenImageIO's PNG writer does not report a failed fwrite (a full disk gave a truncated
+    // file and success): decode what was written before it may replace anything.
+    auto check = OIIO::ImageInput::open(temp);
+    std::vector<float> back(n);
+    const bool readable = check != nullptr && check->spec().width == width &&
+                          check->spec().height == height &&
+                          check->read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, back.data());
+    if (check) check->close();
+    WSNERF_FILE_CHECK(readable, path, "the written image does not read back (disk full?): ",
+                      OiioError(check.get()));
   });
 }
 

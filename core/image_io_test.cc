@@ -105,5 +105,21 @@ TEST_F(ImageIoTest, ReadsTheCalibrationBmp) {
   EXPECT_EQ(image.Channels(), 3);
 }
 
+// A header may claim a huge image; the reader refuses it before allocating (a PFM of
+// 60000 x 60000 declared in 20 bytes).
+TEST(ImageIoLimits, ImplausiblyLargeDeclaredSizesAreRefusedBeforeDecoding) {
+  const std::string dir = testing::MakeTempDir("image_huge");
+  const std::string path = dir + "/huge.pfm";
+  WriteFileAtomic(path, "PF\n60000 60000\n-1.0\n" + std::string(12, '\0'));
+  try {
+    (void)ReadImage(path);
+    FAIL() << "accepted";
+  } catch (const FileError& e) {
+    EXPECT_EQ(e.path(), path);
+    EXPECT_NE(std::string(e.what()).find("exceeds the limit"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace wsnerf

@@ -113,6 +113,10 @@ Json ReadJsonFile(const std::string& path) {
     return Json::parse(text);
   } catch (const Json::parse_error& e) {
     throw FileError(path, std::string("invalid JSON: ") + e.what());
+  } catch (const Json::out_of_range& e) {
+    // A number too large for a double (1e999): nlohmann reports it as out_of_range, not as a
+    // parse error (found by core/json_config_fuzz.cc and datasets/scene_io_fuzz.cc).
+    throw FileError(path, std::string("invalid JSON (a number is out of range): ") + e.what());
   }
 }
 
@@ -131,6 +135,8 @@ void ApplyOverride(Json* json, const std::string& assignment, bool allow_new) {
     value = Json::parse(text);
   } catch (const Json::parse_error&) {
     value = text;  // a bare word such as a method name
+  } catch (const Json::out_of_range&) {
+    throw UserError("--set '" + assignment + "': the number is out of range");
   }
   Json* node = json;
   std::stringstream keys(path);

@@ -111,5 +111,22 @@ TEST(JsonConfigTest, FilesAreValidatedAndWrittenAtomically) {
   std::filesystem::remove_all(dir);
 }
 
+// Regression (core/json_config_fuzz.cc, datasets/scene_io_fuzz.cc): a number beyond double
+// range made nlohmann throw out_of_range, which escaped as an internal error (exit code 1).
+TEST(JsonConfigTest, NumbersOutOfRangeAreFileErrors) {
+  const std::string dir = testing::MakeTempDir("json_range");
+  WriteFileAtomic(dir + "/big.json", "{\"lr\": 11e1111111111111111111111111}");
+  try {
+    (void)ReadJsonFile(dir + "/big.json");
+    FAIL() << "accepted";
+  } catch (const FileError& e) {
+    EXPECT_EQ(e.path(), dir + "/big.json");
+    EXPECT_NE(std::string(e.what()).find("out of range"), std::string::npos) << e.what();
+  }
+  Json config = {{"lr", 1.0}};
+  EXPECT_THROW(ApplyOverride(&config, "lr=1e999"), UserError);
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace wsnerf

@@ -73,6 +73,8 @@ SafetensorsFile ParseSafetensors(const std::string& bytes, const std::string& na
     header = nlohmann::json::parse(bytes.begin() + 8, bytes.begin() + 8 + header_size);
   } catch (const nlohmann::json::parse_error& e) {
     throw FileError(name, std::string("safetensors header is not valid JSON: ") + e.what());
+  } catch (const nlohmann::json::out_of_range& e) {  // a number beyond double range (1e999)
+    throw FileError(name, std::string("safetensors header has a number out of range: ") + e.what());
   }
   WSNERF_FILE_CHECK(header.is_object(), name, "safetensors header is not a JSON object");
   const uint64_t data_size = bytes.size() - 8 - header_size;

@@ -82,5 +82,21 @@ TEST(SafetensorsTest, MalformedFilesAreClearErrors) {
   EXPECT_THROW(ReadSafetensors("/nonexistent.safetensors"), FileError);
 }
 
+// Regression: a header number beyond double range was an nlohmann out_of_range, not a FileError.
+TEST(SafetensorsTest, HeaderNumbersOutOfRangeAreFileErrors) {
+  std::string header = "{\"w\": {\"dtype\": \"F32\", \"shape\": [1e999], \"data_offsets\": [0, 4]}}";
+  std::string bytes(8, '\0');
+  const uint64_t n = header.size();
+  for (int i = 0; i < 8; ++i) bytes[i] = static_cast<char>((n >> (8 * i)) & 0xff);
+  bytes += header + std::string(4, '\0');
+  try {
+    (void)ParseSafetensors(bytes, "big.safetensors");
+    FAIL() << "accepted";
+  } catch (const FileError& e) {
+    EXPECT_EQ(e.path(), "big.safetensors");
+    EXPECT_NE(std::string(e.what()).find("out of range"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace wsnerf

@@ -24,3 +24,16 @@ wsnerf_test(wsnerf_datasets_e2e_test
   TIMEOUT 600)
 
 wsnerf_benchmark(wsnerf_datasets_bench SOURCES generator_bench.cc DEPS wsnerf_datasets)
+
+# libFuzzer targets (-DWSNERF_FUZZ=ON with clang; ci/fuzz.sh).
+wsnerf_fuzz(colmap_model_fuzz SOURCES colmap_model_fuzz.cc DEPS wsnerf_datasets)
+wsnerf_fuzz(scene_io_fuzz SOURCES scene_io_fuzz.cc DEPS wsnerf_datasets)
+
+# The bad-input matrix (docs/bad_input_matrix.md): every input kind the harness reads x missing,
+# empty, truncated, wrong type, wrong size, non-finite. It reads matrix files, configs and weights
+# too, so it links the folders above datasets/ and is built only when they are.
+if("reports" IN_LIST WSNERF_FOLDERS AND "methods" IN_LIST WSNERF_FOLDERS)
+  wsnerf_test(wsnerf_bad_input_test SOURCES bad_input_test.cc
+    DEPS wsnerf_datasets wsnerf_reports wsnerf_nafnet
+    LABELS unit)
+endif()

@@ -657,8 +657,9 @@ TransformsFile ReadTransformsJson(const std::string& path) {
                     "'frames' must be a non-empty array");
   TransformsFile out;
   if (j.contains("llffhold")) {
-    WSNERF_FILE_CHECK(j["llffhold"].is_number_integer() && j["llffhold"].get<int>() >= 0, path,
-                      "'llffhold' must be a non-negative integer");
+    WSNERF_FILE_CHECK(j["llffhold"].is_number_integer() && j["llffhold"].get<int64_t>() >= 0 &&
+                          j["llffhold"].get<int64_t>() <= 1000000,
+                      path, "'llffhold' must be a non-negative integer (at most 1000000)");
     out.llffhold = j["llffhold"].get<int>();
   }
   if (j.contains("wsnerf_near")) out.near = JsonNumber(j, "wsnerf_near", path, "top level");
@@ -690,8 +691,16 @@ TransformsFile ReadTransformsJson(const std::string& path) {
       return fallback;
     };
     Camera c;
-    c.width = static_cast<int>(get("w", 0, true));
-    c.height = static_cast<int>(get("h", 0, true));
+    // Sizes are whole positive pixel counts; checked before the cast (a huge double does not fit
+    // an int).
+    auto size = [&](const char* key) {
+      const double v = get(key, 0, true);
+      WSNERF_FILE_CHECK(v >= 1 && v <= (1 << 20) && v == std::floor(v), path, where, ": '", key,
+                        "' must be a whole number of pixels in [1, 1048576], got ", v);
+      return static_cast<int>(v);
+    };
+    c.width = size("w");
+    c.height = size("h");
     double fl_x = get("fl_x", -1, false);
     if (fl_x < 0) {
       double angle = get("camera_angle_x", -1, false);

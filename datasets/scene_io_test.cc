@@ -312,5 +312,26 @@ TEST(SceneIo, RelativeFolderGivesPathsThatResolveAnywhere) {
   fs::current_path(cwd);
 }
 
+// Regressions (datasets/scene_io_fuzz.cc): transforms.json numbers out of double range escaped as
+// nlohmann exceptions; a huge finite "w" was cast to int (undefined behaviour).
+TEST(SceneIo, TransformsJsonHostileNumbersAreFileErrors) {
+  const std::string dir = testing::MakeTempDir("tj_hostile");
+  const std::string path = dir + "/transforms.json";
+  const std::string frame =
+      "\"frames\": [{\"file_path\": \"a.png\", \"transform_matrix\": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}]";
+  for (const std::string& w : {"11e1111111111111111111111111", "1e12", "-3", "8.5"}) {
+    WriteFileAtomic(path, "{\"w\": " + w + ", \"h\": 6, \"fl_x\": 5, " + frame + "}");
+    try {
+      (void)ReadTransformsJson(path);
+      ADD_FAILURE() << "w = " << w << " accepted";
+    } catch (const FileError& e) {
+      EXPECT_EQ(e.path(), path) << e.what();
+    }
+  }
+  WriteFileAtomic(path, "{\"w\": 8, \"h\": 6, \"fl_x\": 5, \"llffhold\": 99999999999, " + frame + "}");
+  EXPECT_THROW((void)ReadTransformsJson(path), FileError);
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace wsnerf

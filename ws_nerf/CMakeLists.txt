@@ -12,11 +12,11 @@ set(WSNERF_WS_NERF_TRAINER_DEPS)
 # --- trainer sources ---
 list(APPEND WSNERF_WS_NERF_TRAINER_SOURCES
   patch_sampler.cc camera_trajectory.cc blur_formation.cc train_options.cc checkpoint.cc
-  telemetry.cc trainer.cc)
+  telemetry.cc trainer.cc deformable_kernel.cc)
 wsnerf_library(wsnerf_ws_nerf_testing SOURCES trainer_test_scene.cc DEPS wsnerf_ws_nerf)
 wsnerf_test(wsnerf_trainer_test
   SOURCES patch_sampler_test.cc camera_trajectory_test.cc blur_formation_test.cc
-          trainer_test.cc
+          trainer_test.cc deformable_kernel_test.cc
   DEPS wsnerf_ws_nerf wsnerf_ws_nerf_testing
   LABELS unit)
 wsnerf_benchmark(wsnerf_trainer_bench SOURCES trainer_bench.cc
@@ -110,3 +110,9 @@ wsnerf_test(wsnerf_ws_nerf_kernels_test
   DEPS wsnerf_ws_nerf_kernels
   LABELS unit)
 wsnerf_benchmark(wsnerf_ws_nerf_bench SOURCES kernels_bench.cc DEPS wsnerf_ws_nerf_kernels)
+
+# Fault injection (issue 14): a NaN in a parameter mid-run; weight files with wrong shapes,
+# dtypes or non-finite values for the NAFNet, DINOv2 and LPIPS loaders.
+wsnerf_test(wsnerf_trainer_faults_test SOURCES trainer_faults_test.cc
+  DEPS wsnerf_ws_nerf wsnerf_ws_nerf_testing wsnerf_nafnet wsnerf_dinov2 wsnerf_metrics
+  LABELS unit)
