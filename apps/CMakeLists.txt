@@ -5,7 +5,7 @@ file(GLOB WSNERF_COMMAND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*
 set(WSNERF_COMMAND_LIBRARIES
     eval:wsnerf_metrics niqe_fit:wsnerf_metrics generate:wsnerf_datasets colmap:wsnerf_datasets
     train:wsnerf_methods render:wsnerf_methods bench:wsnerf_reports tables:wsnerf_reports
-    regress:wsnerf_reports
+    regress:wsnerf_reports report:wsnerf_reports adapter:wsnerf_baselines_adapters
     train_deblur:wsnerf_nafnet plot:wsnerf_plot)
 foreach(entry ${WSNERF_COMMAND_LIBRARIES})
   string(REPLACE ":" ";" pair ${entry})

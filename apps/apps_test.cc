@@ -41,7 +41,10 @@ std::vector<std::string> ExpectedSubcommands() {
   names.push_back("eval");
 #endif
 #ifdef WSNERF_HAVE_REPORTS
-  names.insert(names.end(), {"bench", "tables", "regress"});
+  names.insert(names.end(), {"bench", "tables", "regress", "report"});
+#endif
+#ifdef WSNERF_HAVE_BASELINES_ADAPTERS
+  names.push_back("adapter");
 #endif
 #ifdef WSNERF_HAVE_PLOT
   names.push_back("plot");

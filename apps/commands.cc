@@ -40,6 +40,12 @@ const std::vector<Command>& Commands() {
       {"tables", "Render Table I/II (md, tex, csv) from run directories", RunTablesCommand},
       {"regress", "Compare runs with a committed baseline per metric and cell (exit 1 if worse)",
        RunRegressCommand},
+      {"report", "Write a self-contained HTML report (tables, plots, test views) from run directories",
+       RunReportCommand},
+#endif
+#ifdef WSNERF_HAVE_BASELINES_ADAPTERS
+      {"adapter", "Run an external method's official code: export | run | import | all | list",
+       RunAdapterCommand},
 #endif
 #ifdef WSNERF_HAVE_PLOT
       {"plot", "Plot a run's telemetry.jsonl against step into a PNG (PLplot)", RunPlotCommand},

@@ -32,5 +32,7 @@ int RunModelsCommand(int argc, char** argv);
 int RunQuickCommand(int argc, char** argv);
 int RunTrainDeblurCommand(int argc, char** argv);
 int RunPlotCommand(int argc, char** argv);
+int RunReportCommand(int argc, char** argv);
+int RunAdapterCommand(int argc, char** argv);
 
 }  // namespace wsnerf

@@ -21,6 +21,7 @@ PACKAGES=(
   libfmt-dev                  # formatted output
   libplplot-dev               # telemetry plots (`wsnerf plot`): PLplot, a plotting library
   plplot-driver-cairo         # PLplot's pngcairo driver (antialiased PNG), loaded at run time
+  chromium                    # headless browser: the e2e test opens the HTML report (`wsnerf report`)
 )
 
 missing=()

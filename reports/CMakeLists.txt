@@ -1,6 +1,25 @@
+# The HTML report's plotting library, Chart.js (reports/vendor/chartjs/, MIT), compiled into the
+# binary as a byte array at build time so that report.html inlines it and opens offline.
+set(_wsnerf_chartjs ${CMAKE_CURRENT_SOURCE_DIR}/vendor/chartjs/chart.umd.min.js)
+set(_wsnerf_chartjs_cc ${CMAKE_CURRENT_BINARY_DIR}/chartjs_embedded.cc)
+add_custom_command(
+  OUTPUT ${_wsnerf_chartjs_cc}
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${_wsnerf_chartjs} -DOUTPUT=${_wsnerf_chartjs_cc}
+          -DSYMBOL=kWsnerfChartJs -P ${CMAKE_CURRENT_SOURCE_DIR}/vendor/embed_file.cmake
+  DEPENDS ${_wsnerf_chartjs} ${CMAKE_CURRENT_SOURCE_DIR}/vendor/embed_file.cmake
+  COMMENT "Embedding Chart.js into the HTML report"
+  VERBATIM)
+set_source_files_properties(${_wsnerf_chartjs_cc} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+
 wsnerf_library(wsnerf_reports
   SOURCES matrix.cc matrix_progress.cc regress.cc result_store.cc runner.cc significance.cc tables.cc
+          html_report.cc ${_wsnerf_chartjs_cc}
   DEPS wsnerf_core wsnerf_methods fmt::fmt)
+# Matrix entries external:<method> resolve and run through baselines_adapters/ (when built).
+if(TARGET wsnerf_baselines_adapters)
+  target_link_libraries(wsnerf_reports PUBLIC wsnerf_baselines_adapters)
+  target_compile_definitions(wsnerf_reports PUBLIC WSNERF_HAVE_ADAPTERS)
+endif()
 
 # Telemetry plots (`wsnerf plot`) draw with PLplot: libplplot-dev to build, plplot-driver-cairo
 # (its pngcairo driver, loaded at run time) to write PNGs. Optional: without either, wsnerf_plot,
@@ -27,8 +46,21 @@ endif()
 
 wsnerf_test(wsnerf_reports_test
   SOURCES matrix_test.cc matrix_progress_test.cc regress_test.cc significance_test.cc tables_test.cc
-  DEPS wsnerf_reports
+          html_report_test.cc
+  DEPS wsnerf_reports ${OpenCV_LIBS}
   LABELS unit)
+
+# html_report_e2e_test: `wsnerf report` on a synthetic folder of runs, opened in headless
+# Chromium (Debian `chromium`; skipped with a message where it is missing), ~30 s.
+wsnerf_test(wsnerf_html_report_e2e_test
+  SOURCES html_report_e2e_test.cc
+  DEPS wsnerf_core ${OpenCV_LIBS}
+  LABELS e2e
+  TIMEOUT 300)
+if(TARGET wsnerf_html_report_e2e_test)
+  target_compile_definitions(wsnerf_html_report_e2e_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
+  add_dependencies(wsnerf_html_report_e2e_test wsnerf)
+endif()
 
 # regress_e2e_test: the tiny matrix against configs/baselines/tiny.json (~3 min on 2 cores).
 wsnerf_test(wsnerf_reports_e2e_test
@@ -40,3 +72,6 @@ if(TARGET wsnerf_reports_e2e_test)
   target_compile_definitions(wsnerf_reports_e2e_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
   add_dependencies(wsnerf_reports_e2e_test wsnerf)
 endif()
+
+# libFuzzer target for matrix files (-DWSNERF_FUZZ=ON with clang; ci/fuzz.sh).
+wsnerf_fuzz(matrix_fuzz SOURCES matrix_fuzz.cc DEPS wsnerf_reports)

@@ -5,9 +5,32 @@
 
 #include "methods/method_registry.h"
 #include "methods/presets.h"
+#ifdef WSNERF_HAVE_ADAPTERS
+#include "baselines_adapters/adapter_spec.h"
+#endif
 
 namespace wsnerf {
 namespace fs = std::filesystem;
+namespace {
+
+constexpr const char* kExternal = "external:";
+
+bool IsExternal(const std::string& method) { return method.rfind(kExternal, 0) == 0; }
+
+// A native method of the registry, or external:<name> with a spec in baselines_adapters/.
+void CheckMethodName(const std::string& method) {
+  if (!IsExternal(method)) {
+    FindMethod(method);
+    return;
+  }
+#ifdef WSNERF_HAVE_ADAPTERS
+  FindAdapterSpec(ExternalAdapterName(method));
+#else
+  throw UserError("method '" + method + "': this build has no baselines_adapters library");
+#endif
+}
+
+}  // namespace
 
 void MatrixSpec::Check() const {
   WSNERF_USER_CHECK(!name.empty() && name.find('/') == std::string::npos,
@@ -16,12 +39,22 @@ void MatrixSpec::Check() const {
   WSNERF_USER_CHECK(!methods.empty(), "matrix '", name, "': no methods");
   WSNERF_USER_CHECK(!seeds.empty(), "matrix '", name, "': no seeds");
   TrainPreset(preset);  // throws for an unknown preset
-  for (const std::string& method : methods) FindMethod(method);
+  for (const std::string& method : methods) CheckMethodName(method);
   for (const auto& [method, list] : method_overrides) {
     (void)list;
     WSNERF_USER_CHECK(std::find(methods.begin(), methods.end(), method) != methods.end(),
                       "matrix '", name, "': method_overrides names '", method,
                       "', which is not in methods");
+  }
+  for (const auto& [method, options] : external) {
+    (void)options;
+    WSNERF_USER_CHECK(IsExternal(method), "matrix '", name, "': external names '", method,
+                      "', which is not an external:<name> method");
+    bool used = std::find(methods.begin(), methods.end(), method) != methods.end();
+    for (const MatrixDataset& d : datasets)
+      used |= std::find(d.methods.begin(), d.methods.end(), method) != d.methods.end();
+    WSNERF_USER_CHECK(used, "matrix '", name, "': external names '", method,
+                      "', which no dataset runs");
   }
 }
 
@@ -53,7 +86,7 @@ MatrixSpec ParseMatrix(const Json& json, const std::string& source, const std::s
     d.Read("scenes", &dataset.scenes);
     d.Read("methods", &dataset.methods);
     d.Finish();
-    for (const std::string& method : dataset.methods) FindMethod(method);
+    for (const std::string& method : dataset.methods) CheckMethodName(method);
     if (!fs::path(dataset.root).is_absolute() && !base_dir.empty())
       dataset.root = (fs::path(base_dir) / dataset.root).lexically_normal().string();
     spec.datasets.push_back(dataset);
@@ -65,6 +98,25 @@ MatrixSpec ParseMatrix(const Json& json, const std::string& source, const std::s
       std::vector<std::string> list;
       m.Read(it.key(), &list);
       spec.method_overrides[it.key()] = list;
+    }
+  }
+  if (json.contains("external")) {
+    reader.Skip("external");
+    WSNERF_USER_CHECK(json["external"].is_object(), source,
+                      ".external: expected {\"external:<name>\": {\"repo\", \"python\", \"set\"}}");
+    for (auto it = json["external"].begin(); it != json["external"].end(); ++it) {
+      const std::string method = IsExternal(it.key()) ? it.key() : kExternal + it.key();
+      JsonObjectReader e(it.value(), source + ".external." + it.key());
+      ExternalMethodOptions options;
+      e.Read("repo", &options.repo);
+      e.Read("python", &options.python);
+      e.Read("set", &options.sets);
+      e.Finish();
+      if (!options.repo.empty() && !fs::path(options.repo).is_absolute() && !base_dir.empty())
+        options.repo = (fs::path(base_dir) / options.repo).lexically_normal().string();
+      WSNERF_USER_CHECK(spec.external.count(method) == 0, source, ".external: '", method,
+                        "' is given twice");
+      spec.external[method] = options;
     }
   }
   reader.Finish();
@@ -90,6 +142,16 @@ Json MatrixToJson(const MatrixSpec& spec) {
   if (!spec.method_overrides.empty()) {
     j["method_overrides"] = Json::object();
     for (const auto& [method, list] : spec.method_overrides) j["method_overrides"][method] = list;
+  }
+  if (!spec.external.empty()) {
+    j["external"] = Json::object();
+    for (const auto& [method, o] : spec.external) {
+      Json e = Json::object();
+      if (!o.repo.empty()) e["repo"] = o.repo;
+      if (!o.python.empty()) e["python"] = o.python;
+      if (!o.sets.empty()) e["set"] = o.sets;
+      j["external"][method] = e;
+    }
   }
   return j;
 }
@@ -123,6 +185,7 @@ std::vector<Job> ResolveJobs(const MatrixSpec& spec, const std::string& runs_roo
           // Method names may contain '/' (ablations such as ws-nerf/no-mamba): keep one level.
           std::string method_dir = method;
           std::replace(method_dir.begin(), method_dir.end(), '/', '+');
+          std::replace(method_dir.begin(), method_dir.end(), ':', '+');  // external:<name>
           job.run_dir = (fs::path(runs_root) / spec.name / dataset.name / scene / method_dir /
                          ("seed" + std::to_string(seed)))
                             .string();

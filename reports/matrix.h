@@ -19,6 +19,19 @@ struct MatrixDataset {
   std::vector<std::string> methods; // methods run on this dataset; empty = the matrix's methods
 };
 
+// Where an external method's official code lives (matrix key "external": {"external:<name>":
+// {"repo": DIR, "python": PY, "set": ["variable=value", ...]}}); empty fields fall back to the
+// environment ($WSNERF_REPO_<NAME>, $WSNERF_PYTHON_<NAME>, $WSNERF_PYTHON) and then to the spec
+// (baselines_adapters/adapter.h). A relative repo resolves like the dataset roots.
+struct ExternalMethodOptions {
+  std::string repo;               // --repo of `wsnerf adapter`
+  std::string python;             // --python
+  std::vector<std::string> sets;  // --set (the spec's template variables, e.g. iterations=1000)
+  bool operator==(const ExternalMethodOptions& o) const {
+    return repo == o.repo && python == o.python && sets == o.sets;
+  }
+};
+
 struct MatrixSpec {
   std::string name = "matrix";
   std::string preset = "tiny";                       // training preset of every job
@@ -28,6 +41,9 @@ struct MatrixSpec {
   std::vector<std::string> overrides;                // --set style, for every job
   std::map<std::string, std::vector<std::string>> method_overrides;  // per method
   std::string protocol = "auto";
+  // Methods named "external:<name>" run the official code of <name> through
+  // baselines_adapters/ (export -> run -> import); their options, keyed by that method name.
+  std::map<std::string, ExternalMethodOptions> external;
   void Check() const;
 };
 
@@ -40,7 +56,7 @@ MatrixSpec ReadMatrixFile(const std::string& path, const std::string& data_root 
 Json MatrixToJson(const MatrixSpec& spec);
 
 struct Job {
-  std::string dataset, scene, method;
+  std::string dataset, scene, method;  // method "external:<name>": an adapter job
   uint64_t seed = 0;
   std::string scene_dir;
   std::string run_dir;
@@ -48,7 +64,8 @@ struct Job {
 };
 
 // Every job of the matrix in a stable order (dataset, scene, method, seed). Scene folders must
-// exist (UserError naming the folder otherwise).
+// exist (UserError naming the folder otherwise). The run directory's method folder is the method
+// name with '/' and ':' as '+' (ws-nerf+no-mamba, external+deblur-nerf).
 std::vector<Job> ResolveJobs(const MatrixSpec& spec, const std::string& runs_root);
 
 // The spec with absolute dataset roots and every dataset's scene list written out (as

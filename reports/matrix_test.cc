@@ -89,8 +89,13 @@ TEST_F(MatrixTest, DryRunPlansAndSlurmScriptsCoverEveryJob) {
   EXPECT_NE(array.find("%A_%a.out"), std::string::npos);
   EXPECT_NE(array.find("--only-job \"$SLURM_ARRAY_TASK_ID\""), std::string::npos);
   EXPECT_NE(ReadFileToString(submit).find("--dependency=afterok:${array}"), std::string::npos);
-  EXPECT_NE(ReadFileToString(dir_ + "/runs/m/slurm/tables.sbatch").find("tables"),
-            std::string::npos);
+  // The aggregation job writes the tables, then (only if they succeeded) the HTML report.
+  const std::string tables = ReadFileToString(dir_ + "/runs/m/slurm/tables.sbatch");
+  const std::string runs = "'" + dir_ + "/runs/m'", out = "'" + dir_ + "/runs/m/tables'";
+  EXPECT_NE(tables.find("'/opt/wsnerf' tables " + runs + " --out " + out + " || exit $?\n"
+                        "exec '/opt/wsnerf' report " + runs + " --out " + out + "\n"),
+            std::string::npos)
+      << tables;
 }
 
 // The words of the array script's `exec` line, shell single quotes undone (WriteSlurmScripts
@@ -185,6 +190,48 @@ TEST_F(MatrixTest, MatrixJsonRoundTrips) {
   EXPECT_EQ(back.datasets[0].root, dir_ + "/data/motion");  // absolute roots stay
   EXPECT_EQ(back.method_overrides.at("bad-nerf"), (std::vector<std::string>{"iterations=7"}));
 }
+
+#ifdef WSNERF_HAVE_ADAPTERS
+// external:<name> entries: checked against baselines_adapters/<name>.json, their options kept
+// through MatrixToJson, their run directories one folder level (external+<name>), and the
+// runner plans `wsnerf adapter all` for them (a dry run resolves their config without a repo).
+TEST_F(MatrixTest, ExternalMethodsAreCheckedKeptAndPlanned) {
+  Json j = Valid();
+  j["methods"] = Json::array({"nerf", "external:standin"});
+  j.erase("method_overrides");
+  j["external"] = Json::parse(R"({"standin": {"python": "python3", "repo": "checkouts/standin",
+                                              "set": ["k=2"]}})");
+  const MatrixSpec spec = ParseMatrix(j, "m.json", dir_);
+  ASSERT_EQ(spec.external.count("external:standin"), 1u);
+  const ExternalMethodOptions& o = spec.external.at("external:standin");
+  EXPECT_EQ(o.python, "python3");
+  EXPECT_EQ(o.repo, dir_ + "/checkouts/standin");  // relative to the matrix's base folder
+  EXPECT_EQ(o.sets, std::vector<std::string>{"k=2"});
+  const MatrixSpec again = ParseMatrix(MatrixToJson(spec), "again", "");
+  EXPECT_EQ(again.external, spec.external);
+  const std::vector<Job> jobs = ResolveJobs(spec, dir_ + "/runs");
+  ASSERT_EQ(jobs.size(), 8u);
+  EXPECT_EQ(jobs[2].method, "external:standin");
+  EXPECT_EQ(jobs[2].run_dir, dir_ + "/runs/m/motion/scene000/external+standin/seed0");
+  RunnerOptions options;
+  options.runs_root = dir_ + "/runs";
+  options.dry_run = true;
+  const std::vector<JobStatus> plan = RunMatrix(spec, options);
+  ASSERT_EQ(plan.size(), 8u);
+  EXPECT_EQ(plan[2].state, "planned");
+
+  Json unknown = Valid();
+  unknown["methods"] = Json::array({"external:no-such-method"});
+  EXPECT_NE(ErrorOf(unknown).find("unknown external method 'no-such-method'"), std::string::npos)
+      << ErrorOf(unknown);
+  Json unused = Valid();
+  unused["external"] = Json::parse(R"({"external:standin": {"python": "python3"}})");
+  EXPECT_NE(ErrorOf(unused).find("which no dataset runs"), std::string::npos) << ErrorOf(unused);
+  Json typo = j;
+  typo["external"]["standin"]["pyhton"] = "x";
+  EXPECT_NE(ErrorOf(typo).find("pyhton"), std::string::npos) << ErrorOf(typo);
+}
+#endif
 
 }  // namespace
 }  // namespace wsnerf

@@ -44,6 +44,8 @@ TEST(QuickE2eTest, TinyQuickJobProducesTablesAndResumesWithoutRedoingWork) {
   for (const char* row : {"| nerf |", "| bad-nerf |", "| sharp-oracle |"})
     EXPECT_NE(table.find(row), std::string::npos) << table;
   EXPECT_TRUE(std::filesystem::exists(dir + "/data/preview.png"));
+  const std::string report = ReadFileToString(dir + "/tables/report.html");  // throws if absent
+  EXPECT_NE(report.find("sharp-oracle"), std::string::npos);
 
   std::string again;
   ASSERT_EQ(RunWsnerf("quick --preset tiny --out " + dir + " --matrix " + dir + "/matrix.json", &again),

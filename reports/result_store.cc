@@ -30,6 +30,13 @@ RunRecord ParseRunRecord(const Json& results, const std::string& path) {
   record.protocol = results["protocol"];
   record.seed = results["seed"];
   record.mean = results["mean"];
+  if (results.contains("external")) {
+    const Json& e = results["external"];
+    WSNERF_FILE_CHECK(e.is_object() && e.contains("repository") && e["repository"].is_object() &&
+                          e.contains("commands") && e["commands"].is_array(),
+                      path, "field 'external' must record the repository and the commands");
+    record.external = e;
+  }
   record.results = results;
   return record;
 }

@@ -15,6 +15,9 @@ struct RunRecord {
   std::string protocol;
   Json mean;         // {metric: number | "absent"}
   Json results;      // the whole file
+  // An external method's run (baselines_adapters/: method "external:<name>"): its "external"
+  // block (repository URL/path/commit, command lines, log), else null.
+  Json external;
 };
 
 // Finds results.json files below `root` (recursively, sorted). A file that is not valid JSON or

@@ -20,6 +20,9 @@
 #include "core/weights.h"
 #include "methods/run_method.h"
 #include "reports/matrix_progress.h"
+#ifdef WSNERF_HAVE_ADAPTERS
+#include "baselines_adapters/adapter.h"
+#endif
 
 extern char** environ;
 
@@ -67,6 +70,76 @@ std::vector<std::string> TrainArguments(const MatrixSpec& spec, const Job& job,
     args.push_back(o);
   }
   return args;
+}
+
+bool IsExternalJob(const Job& job) { return job.method.rfind("external:", 0) == 0; }
+
+#ifdef WSNERF_HAVE_ADAPTERS
+// An external:<name> job: the adapter's options come from the matrix's "external" entry (the
+// environment fills what it leaves empty, see baselines_adapters/adapter.h); only the
+// method's own overrides reach it (as --set of its template variables): the matrix-wide
+// overrides are trainer options of the native methods.
+AdapterJob ExternalJobFor(const MatrixSpec& spec, const Job& job, const RunnerOptions& options) {
+  AdapterJob a;
+  a.method = job.method;
+  a.scene_dir = job.scene_dir;
+  a.out_dir = job.run_dir;
+  a.dataset = job.dataset;
+  a.seed = job.seed;
+  a.protocol = spec.protocol;
+  a.models_dir = options.models_dir;
+  a.supersede = true;
+  auto it = spec.external.find(job.method);
+  if (it != spec.external.end()) {
+    a.repo = it->second.repo;
+    a.python = it->second.python;
+    a.sets = it->second.sets;
+  }
+  auto o = spec.method_overrides.find(job.method);
+  if (o != spec.method_overrides.end()) a.sets.insert(a.sets.end(), o->second.begin(), o->second.end());
+  return a;
+}
+
+std::vector<std::string> AdapterArguments(const AdapterJob& a, const RunnerOptions& options,
+                                          int threads) {
+  std::vector<std::string> args = {options.executable, "adapter", "all",
+                                   "--method", a.method, "--scene", a.scene_dir,
+                                   "--out", a.out_dir, "--seed", std::to_string(a.seed),
+                                   "--dataset", a.dataset, "--protocol", a.protocol,
+                                   "--supersede"};
+  if (!a.repo.empty()) args.insert(args.end(), {"--repo", a.repo});
+  if (!a.python.empty()) args.insert(args.end(), {"--python", a.python});
+  for (const std::string& s : a.sets) args.insert(args.end(), {"--set", s});
+  if (!options.models_dir.empty()) args.insert(args.end(), {"--models", options.models_dir});
+  if (threads > 0) args.insert(args.end(), {"--threads", std::to_string(threads)});
+  return args;
+}
+#endif
+
+// The job's config hash and whether its results.json already holds it; total training steps.
+bool JobIsDone(const MatrixSpec& spec, const Job& job, const RunnerOptions& options,
+               int64_t* total_steps) {
+  *total_steps = 0;
+  if (IsExternalJob(job)) {
+#ifdef WSNERF_HAVE_ADAPTERS
+    const Json config = ResolveAdapterConfig(ExternalJobFor(spec, job, options));
+    return AdapterJobDone(job.run_dir, AdapterConfigHash(config));
+#else
+    throw UserError("job " + job.run_dir + ": external methods need the baselines_adapters library");
+#endif
+  }
+  const Json config = ResolveRunConfig(RequestFor(spec, job, options));
+  if (config.contains("trainer") && config["trainer"].is_object())
+    *total_steps = config["trainer"].value("iterations", int64_t{0});
+  return RunIsDone(job.run_dir, ConfigHash(config));
+}
+
+std::vector<std::string> JobArguments(const MatrixSpec& spec, const Job& job,
+                                      const RunnerOptions& options, int threads) {
+#ifdef WSNERF_HAVE_ADAPTERS
+  if (IsExternalJob(job)) return AdapterArguments(ExternalJobFor(spec, job, options), options, threads);
+#endif
+  return TrainArguments(spec, job, options, threads);
 }
 
 // Starts `args` with stdout and stderr appended to log_path; returns the child's pid.
@@ -124,14 +197,11 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
   std::vector<MatrixProgress::JobInfo> to_run;  // in todo's order
   for (size_t i = 0; i < jobs.size(); ++i) {
     JobStatus status{jobs[i], "planned", "", 0};
-    const Json config = ResolveRunConfig(RequestFor(spec, jobs[i], options));
-    if (RunIsDone(jobs[i].run_dir, ConfigHash(config))) {
+    int64_t total = 0;
+    if (JobIsDone(spec, jobs[i], options, &total)) {
       status.state = "done";
     } else if (options.only_job < 0 || options.only_job == static_cast<int>(i)) {
       todo.push_back(i);
-      int64_t total = 0;
-      if (config.contains("trainer") && config["trainer"].is_object())
-        total = config["trainer"].value("iterations", int64_t{0});
       to_run.push_back({jobs[i].method, jobs[i].dataset, jobs[i].scene, jobs[i].seed, total,
                         jobs[i].run_dir});
     }
@@ -175,7 +245,7 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
       std::fflush(stdout);
       const size_t k = next_k++;
       progress.Start(k, now_s());
-      running[Spawn(TrainArguments(spec, jobs[i], options, threads), log)] = {i, k, Clock::now()};
+      running[Spawn(JobArguments(spec, jobs[i], options, threads), log)] = {i, k, Clock::now()};
     }
     int status = 0;
     const pid_t pid = waitpid(-1, &status, WNOHANG);
@@ -272,8 +342,9 @@ std::string WriteSlurmScripts(const MatrixSpec& spec, const std::string& matrix_
       fmt::format("#SBATCH --job-name=wsnerf-{}-tables\n#SBATCH --cpus-per-task=1\n"
                   "#SBATCH --time=00:30:00\n#SBATCH --output={}/tables_%j.out\n",
                   spec.name, logs) +
-      fmt::format("exec {} tables {} --out {}\n", ShellQuote(exe),
-                  ShellQuote((fs::path(runs) / spec.name).string()),
+      // The aggregation job: the tables, then the HTML report beside them.
+      fmt::format("{0} tables {1} --out {2} || exit $?\nexec {0} report {1} --out {2}\n",
+                  ShellQuote(exe), ShellQuote((fs::path(runs) / spec.name).string()),
                   ShellQuote((fs::path(runs) / spec.name / "tables").string()));
   std::string submit = "#!/bin/bash\nset -euo pipefail\ncd \"$(dirname \"$0\")\"\n"
                        "array=$(sbatch --parsable array.sbatch)\n"

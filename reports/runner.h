@@ -4,6 +4,12 @@
 // array script. While they run, one status line follows them (reports/matrix_progress.h).
 // Killing the runner loses nothing: a job is done only once its results.json is written (last,
 // atomically), and an interrupted job resumes from its checkpoint.
+//
+// A method named external:<name> is an adapter job (baselines_adapters/adapter.h): its child
+// process is `wsnerf adapter all` (export -> the official command -> import and evaluation),
+// with --repo/--python/--set from the matrix's "external" entry and the method's overrides; what
+// the matrix leaves empty comes from $WSNERF_REPO_<NAME>, $WSNERF_PYTHON_<NAME> and
+// $WSNERF_PYTHON, which the child inherits.
 
 #include <string>
 #include <vector>

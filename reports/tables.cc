@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "core/atomic_file.h"
+#include "metrics/metric_registry.h"
 #include "reports/significance.h"
 
 namespace wsnerf {
@@ -17,45 +18,6 @@ namespace {
 
 // The blurrf protocol's metrics (metrics/protocol.h).
 const std::vector<std::string> kFullReference = {"psnr", "ssim_deblurnerf", "lpips_alex"};
-
-bool HigherIsBetter(const std::string& metric) {
-  return metric.rfind("psnr", 0) == 0 || metric.rfind("ssim", 0) == 0 || metric == "arniqa";
-}
-
-std::string ShortName(const std::string& metric) {
-  if (metric.rfind("ssim", 0) == 0) return "SSIM";
-  if (metric.rfind("psnr", 0) == 0) return "PSNR";
-  if (metric.rfind("lpips", 0) == 0) return "LPIPS";
-  std::string upper = metric;
-  std::transform(upper.begin(), upper.end(), upper.begin(), ::toupper);
-  return upper;
-}
-
-int Decimals(const std::string& metric) {
-  if (metric.rfind("psnr", 0) == 0) return 2;
-  if (metric == "niqe") return 3;
-  return 4;
-}
-
-std::string GroupTitle(const std::string& group) {
-  if (group == "sb") return "SB";
-  std::string t = group;
-  t[0] = static_cast<char>(::toupper(t[0]));
-  return t;
-}
-
-// Paper row names for our method names.
-std::string PaperRowName(const std::string& method, const std::string& paper_key) {
-  static const std::map<std::string, std::string> kResults = {
-      {"deblur-nerf", "Deblur-NeRF"}, {"bad-nerf", "BAD-NeRF"}, {"deepdeblurrf", "DeepDeblurRF"},
-      {"ws-nerf", "WS-NeRF"}};
-  static const std::map<std::string, std::string> kAblation = {
-      {"ws-nerf/no-world-state", "w/o World State"}, {"ws-nerf/no-mamba", "w/o Mamba"},
-      {"ws-nerf/no-fusion", "w/o Multi-strategy Fusion"}, {"ws-nerf", "Full Model"}};
-  const auto& map = paper_key == "table_ablation" ? kAblation : kResults;
-  auto it = map.find(method);
-  return it == map.end() ? "" : it->second;
-}
 
 // The dagger of a cell its paired test cannot tell from the column's reference.
 constexpr const char* kDagger = "†";
@@ -74,26 +36,6 @@ std::vector<std::string> FlatMetrics(const TableSpec& spec) {
   for (const ColumnGroup& g : spec.groups)
     for (const std::string& m : g.metrics) flat.push_back(g.name + ":" + m);
   return flat;
-}
-
-// Best row per column (index) among non-empty, non-absent cells.
-std::vector<int> BestRows(const Table& table) {
-  const std::vector<std::string> flat = FlatMetrics(table.spec);
-  std::vector<int> best(flat.size(), -1);
-  for (size_t c = 0; c < flat.size(); ++c) {
-    const std::string metric = flat[c].substr(flat[c].find(':') + 1);
-    for (size_t r = 0; r < table.rows.size(); ++r) {
-      const Cell& cell = table.cells[r][c];
-      if (cell.Empty() || cell.absent) continue;
-      if (best[c] < 0) {
-        best[c] = static_cast<int>(r);
-        continue;
-      }
-      const double b = table.cells[best[c]][c].mean;
-      if (HigherIsBetter(metric) ? cell.mean > b : cell.mean < b) best[c] = static_cast<int>(r);
-    }
-  }
-  return best;
 }
 
 // Each column's reference row: spec.reference_row where it has a value, else the best row.
@@ -131,6 +73,50 @@ void MarkSignificance(Table* table) {
   }
 }
 
+}  // namespace
+
+std::string ShortName(const std::string& metric) {
+  if (metric.rfind("ssim", 0) == 0) return "SSIM";
+  if (metric.rfind("psnr", 0) == 0) return "PSNR";
+  if (metric.rfind("lpips", 0) == 0) return "LPIPS";
+  std::string upper = metric;
+  std::transform(upper.begin(), upper.end(), upper.begin(), ::toupper);
+  return upper;
+}
+
+int Decimals(const std::string& metric) {
+  if (metric.rfind("psnr", 0) == 0) return 2;
+  if (metric == "niqe") return 3;
+  return 4;
+}
+
+std::string GroupTitle(const std::string& group) {
+  if (group == "sb") return "SB";
+  std::string t = group;
+  t[0] = static_cast<char>(::toupper(t[0]));
+  return t;
+}
+
+// Best row per column (index) among non-empty, non-absent cells.
+std::vector<int> BestRows(const Table& table) {
+  const std::vector<std::string> flat = FlatMetrics(table.spec);
+  std::vector<int> best(flat.size(), -1);
+  for (size_t c = 0; c < flat.size(); ++c) {
+    const std::string metric = flat[c].substr(flat[c].find(':') + 1);
+    for (size_t r = 0; r < table.rows.size(); ++r) {
+      const Cell& cell = table.cells[r][c];
+      if (cell.Empty() || cell.absent) continue;
+      if (best[c] < 0) {
+        best[c] = static_cast<int>(r);
+        continue;
+      }
+      const double b = table.cells[best[c]][c].mean;
+      if (HigherIsBetter(metric) ? cell.mean > b : cell.mean < b) best[c] = static_cast<int>(r);
+    }
+  }
+  return best;
+}
+
 std::string SignificanceNote(const Table& table) {
   bool any = false;
   for (const auto& row : table.cells)
@@ -147,7 +133,19 @@ std::string SignificanceNote(const Table& table) {
       kDagger, against);
 }
 
-}  // namespace
+std::vector<std::string> PaperRowOrder(const Json& rows, const std::string& paper_key) {
+  static const std::vector<std::string> kResults = {
+      "Deblur-NeRF", "BAD-NeRF", "DP-NeRF", "ExBluRF", "PDRF-10", "Deblurring-3DGS", "BAGS",
+      "DeepDeblurRF", "WS-NeRF"};
+  static const std::vector<std::string> kAblation = {
+      "w/o World State", "w/o Mamba", "w/o Multi-strategy Fusion", "Full Model"};
+  std::vector<std::string> order;
+  for (const std::string& name : paper_key == "table_ablation" ? kAblation : kResults)
+    if (rows.contains(name)) order.push_back(name);
+  for (auto it = rows.begin(); it != rows.end(); ++it)
+    if (std::find(order.begin(), order.end(), it.key()) == order.end()) order.push_back(it.key());
+  return order;
+}
 
 TableSpec TableOneSpec() {
   return {"Table I: all results",
@@ -163,6 +161,21 @@ TableSpec TableTwoSpec() {
           {{"motion", kFullReference}, {"defocus", kFullReference}, {"sb", kFullReference}},
           {"ws-nerf/no-world-state", "ws-nerf/no-mamba", "ws-nerf/no-fusion", "ws-nerf"},
           "table_ablation", "ws-nerf"};
+}
+
+std::string PaperRowName(const std::string& method, const std::string& paper_key) {
+  // An external method (baselines_adapters/, "external:<name>") is the paper's row of its name.
+  const std::string name = method.rfind("external:", 0) == 0 ? method.substr(9) : method;
+  static const std::map<std::string, std::string> kResults = {
+      {"deblur-nerf", "Deblur-NeRF"}, {"bad-nerf", "BAD-NeRF"}, {"dp-nerf", "DP-NeRF"},
+      {"exblurf", "ExBluRF"}, {"pdrf", "PDRF-10"}, {"deblurring-3dgs", "Deblurring-3DGS"},
+      {"bags", "BAGS"}, {"deepdeblurrf", "DeepDeblurRF"}, {"ws-nerf", "WS-NeRF"}};
+  static const std::map<std::string, std::string> kAblation = {
+      {"ws-nerf/no-world-state", "w/o World State"}, {"ws-nerf/no-mamba", "w/o Mamba"},
+      {"ws-nerf/no-fusion", "w/o Multi-strategy Fusion"}, {"ws-nerf", "Full Model"}};
+  const auto& map = paper_key == "table_ablation" ? kAblation : kResults;
+  auto it = map.find(name);
+  return it == map.end() ? "" : it->second;
 }
 
 std::string DatasetGroup(const std::string& dataset) {
@@ -283,11 +296,13 @@ std::string RenderMarkdown(const Table& table, const std::optional<Json>& paper)
       for (const std::string& m : g.metrics) md += " " + GroupTitle(g.name) + " " + ShortName(m) + " |";
     md += "\n" + rule + "---|\n";
     const Json& rows = (*paper)[table.spec.paper_key];
-    for (auto it = rows.begin(); it != rows.end(); ++it) {
-      std::string ours = "";
+    for (const std::string& key : PaperRowOrder(rows, table.spec.paper_key)) {
+      const auto it = rows.find(key);
+      std::string ours;  // a native and an external run of one method share a paper row
       for (const std::string& method : table.rows)
-        if (PaperRowName(method, table.spec.paper_key) == it.key()) ours = method;
-      md += "| " + it.key() + " | " + (ours.empty() ? "" : ours) + " |";
+        if (PaperRowName(method, table.spec.paper_key) == it.key())
+          ours += (ours.empty() ? "" : ", ") + method;
+      md += "| " + it.key() + " | " + ours + " |";
       for (const ColumnGroup& g : table.spec.groups) {
         const Json& values = it.value().contains(g.name) ? it.value()[g.name] : Json();
         for (size_t k = 0; k < g.metrics.size(); ++k) {

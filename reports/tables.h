@@ -57,6 +57,21 @@ struct Table {
   std::vector<std::vector<Cell>> cells;  // [row][flattened group metric]
 };
 
+// Rendering conventions that the Markdown/LaTeX/CSV tables and the HTML report share (a
+// metric's direction: metrics/metric_registry.h HigherIsBetter).
+std::string ShortName(const std::string& metric);  // "PSNR", "SSIM", "LPIPS", "NIQE", ...
+int Decimals(const std::string& metric);
+std::string GroupTitle(const std::string& group);  // "motion" -> "Motion", "sb" -> "SB"
+// Best row per column (index; -1 where no cell has a value) among non-empty, non-absent cells.
+std::vector<int> BestRows(const Table& table);
+// The sentence that explains the dagger; "" when no cell was tested.
+std::string SignificanceNote(const Table& table);
+// The row of configs/paper_tables.json's table `paper_key` ("table_results" | "table_ablation")
+// that a method of ours (native, or "external:<name>") reproduces; "" for none.
+std::string PaperRowName(const std::string& method, const std::string& paper_key);
+// The keys of a paper table in the paper's row order (unknown keys after, in file order).
+std::vector<std::string> PaperRowOrder(const Json& rows, const std::string& paper_key);
+
 Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records);
 
 // The paper's numbers (reference/paper_tables.json layout); nullopt when the file is absent.

@@ -1,0 +1,25 @@
+# External methods' official code (SPEC section 1): per method a spec <method>.json, exporters of
+# our scenes into their layouts, and the export -> run -> import job (`wsnerf adapter`, matrix
+# entries external:<method>). Uses datasets (scene readers/writers) and metrics (evaluation).
+wsnerf_library(wsnerf_baselines_adapters
+  SOURCES adapter.cc adapter_spec.cc layouts.cc
+  DEPS wsnerf_core wsnerf_datasets wsnerf_metrics)
+# Spec files are read from the source tree unless $WSNERF_ADAPTERS or --specs names another folder.
+target_compile_definitions(wsnerf_baselines_adapters PRIVATE
+    WSNERF_ADAPTERS_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+wsnerf_test(wsnerf_baselines_adapters_test
+  SOURCES adapters_test.cc
+  DEPS wsnerf_baselines_adapters
+  LABELS unit)
+
+# The stand-in external method through `wsnerf adapter` and `wsnerf bench` (python3 needed).
+wsnerf_test(wsnerf_baselines_adapters_e2e_test
+  SOURCES adapters_e2e_test.cc
+  DEPS wsnerf_core
+  LABELS e2e
+  TIMEOUT 300)
+if(TARGET wsnerf_baselines_adapters_e2e_test)
+  target_compile_definitions(wsnerf_baselines_adapters_e2e_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
+  add_dependencies(wsnerf_baselines_adapters_e2e_test wsnerf)
+endif()
