@@ -31,6 +31,8 @@ int RunGenerateCommand(int argc, char** argv) {
   app.add_option("--train-scenes", options.train_scenes, "Override: training scenes per split");
   app.add_option("--subframes", options.motion_subframes, "Override: motion sub-frames (odd)");
   app.add_option("--aperture-samples", options.aperture_samples, "Override: aperture samples");
+  app.add_option("--motion-blur-scale", options.motion_blur_scale,
+                 "Override: multiply the motion-blur extent range (1.5-5% of the width)");
   app.add_flag("--linear-exr", options.write_linear_exr,
                "Also write linear EXR radiance, depth and saturation masks under linear/");
   app.add_flag("--no-preview", no_preview, "Do not write preview.png");

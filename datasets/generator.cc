@@ -143,6 +143,9 @@ void GeneratorPreset::Check() const {
   WSNERF_USER_CHECK(motion_subframes >= 1 && motion_subframes % 2 == 1, "generator preset '", name,
                     "': motion_subframes ", motion_subframes, " must be odd (central sub-frame = GT)");
   WSNERF_USER_CHECK(aperture_samples >= 1, "generator preset '", name, "': aperture_samples must be >= 1");
+  // 0.05 * scale must stay below MotionSamplerOptions' 0.5 of the width.
+  WSNERF_USER_CHECK(motion_blur_scale > 0 && motion_blur_scale < 10, "generator preset '", name,
+                    "': motion_blur_scale ", motion_blur_scale, " must be in (0, 10)");
   WSNERF_USER_CHECK(pixel_samples >= 1 && sharp_pixel_samples >= 1 && shadow_samples >= 1,
                     "generator preset '", name, "': sample counts must be >= 1");
 }
@@ -190,6 +193,7 @@ GeneratorPreset GeneratorOptions::ResolvedPreset() const {
   if (train_scenes >= 0) p.train_scenes = train_scenes;
   if (motion_subframes > 0) p.motion_subframes = motion_subframes;
   if (aperture_samples > 0) p.aperture_samples = aperture_samples;
+  if (motion_blur_scale > 0) p.motion_blur_scale = motion_blur_scale;
   return p;
 }
 
@@ -240,6 +244,8 @@ Json GenerateOneScene(const std::string& dir, BlurSplit split, bool is_test_scen
     motion_options.min_blur_fraction = 0.02;
     motion_options.max_blur_fraction = 0.05;
   }
+  motion_options.min_blur_fraction *= preset.motion_blur_scale;
+  motion_options.max_blur_fraction *= preset.motion_blur_scale;
   const RealismOptions realism = RealismFor(split);
 
   Json views = Json::array();
@@ -363,6 +369,7 @@ Json GenerateOneScene(const std::string& dir, BlurSplit split, bool is_test_scen
                  {"height", preset.height},
                  {"motion_subframes", preset.motion_subframes},
                  {"aperture_samples", preset.aperture_samples},
+                 {"motion_blur_scale", preset.motion_blur_scale},
                  {"pixel_samples", preset.pixel_samples},
                  {"sharp_pixel_samples", preset.sharp_pixel_samples},
                  {"shadow_samples", preset.shadow_samples}};
@@ -504,6 +511,7 @@ GeneratorResult Generate(const GeneratorOptions& options) {
                  {"train_scenes", preset.train_scenes},
                  {"motion_subframes", preset.motion_subframes},
                  {"aperture_samples", preset.aperture_samples},
+                 {"motion_blur_scale", preset.motion_blur_scale},
                  {"pixel_samples", preset.pixel_samples},
                  {"sharp_pixel_samples", preset.sharp_pixel_samples},
                  {"shadow_samples", preset.shadow_samples}};

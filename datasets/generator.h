@@ -52,6 +52,9 @@ struct GeneratorPreset {
   int pixel_samples = 1;       // primary samples per pixel per sub-frame (stratified jitter)
   int sharp_pixel_samples = 4; // primary samples per pixel of the sharp renders
   int shadow_samples = 2;      // shadow rays per light per shading point
+  // Multiplies the motion-blur extent range (1.5-5% of the width; SB 2-5%), for studies over the
+  // blur strength (3 gives 6-19 px on a tiny 128-px view). Recorded in generator.json.
+  double motion_blur_scale = 1.0;
   void Check() const;
 };
 GeneratorPreset GetGeneratorPreset(const std::string& name);  // UserError for unknown names
@@ -68,6 +71,7 @@ struct GeneratorOptions {
   int width = -1, height = -1;
   int test_scenes = -1, train_scenes = -1;
   int motion_subframes = -1, aperture_samples = -1;
+  double motion_blur_scale = -1;
   int num_views = 34;              // rig size (34 = BlurRF); hold is always 8
   bool write_linear_exr = false;   // linear/ sub-products
   bool write_preview = true;       // OUT/preview.png

@@ -77,6 +77,28 @@ TEST(Generator, SameSeedGivesIdenticalBytesOnAnyThreadCount) {
   EXPECT_NE(FolderBytes(c)["s/blur/001.png"], fa["s/blur/001.png"]);
 }
 
+TEST(Generator, MotionBlurScaleMultipliesEveryViewsBlurExtent) {
+  const std::string a = testing::MakeTempDir("gen_scale1"), b = testing::MakeTempDir("gen_scale3");
+  GeneratorPreset strong = MiniPreset();
+  strong.motion_blur_scale = 3.0;
+  Json ja = GenerateOneScene(a + "/s", BlurSplit::kMotion, true, 77, MiniPreset(), 9, 1, false);
+  Json jb = GenerateOneScene(b + "/s", BlurSplit::kMotion, true, 77, strong, 9, 1, false);
+  EXPECT_EQ(jb["preset"]["motion_blur_scale"].get<double>(), 3.0);
+  int checked = 0;
+  for (size_t i = 0; i < ja["views"].size(); ++i) {
+    if (!ja["views"][i].contains("motion")) continue;
+    const double pa = ja["views"][i]["motion"]["blur_pixels"].get<double>();
+    const double pb = jb["views"][i]["motion"]["blur_pixels"].get<double>();
+    EXPECT_NEAR(pb, 3.0 * pa, 1e-9 * pb) << "view " << i;  // same draw, scaled range
+    ++checked;
+  }
+  EXPECT_GT(checked, 0);
+  GeneratorOptions o;
+  o.out_dir = "/tmp/x";
+  o.motion_blur_scale = 10;  // 0.05 * 10 of the width is beyond the sampler's 0.5
+  EXPECT_THROW(o.Check(), UserError);
+}
+
 TEST(Generator, SceneReadsBackWithTheExactGeneratorPoses) {
   const std::string dir = testing::MakeTempDir("gen_read") + "/scene000";
   const uint64_t seed = 77;

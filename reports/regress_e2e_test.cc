@@ -1,16 +1,22 @@
 // End to end, as CI runs it: generate the tiny data, run the tiny matrix
 // (configs/matrices/tiny.json) and check it with `wsnerf regress` against the committed
-// baseline configs/baselines/tiny.json, whose tolerances and must-beat requirement
-// (sharp-oracle beats nerf on motion PSNR by more than 0.5 dB) travel in the file. A broken
-// trainer, renderer or metric fails here, not only in the slow quality test.
+// baseline configs/baselines/tiny.json, whose tolerances and must-beat requirements travel in
+// the file: sharp-oracle beats nerf on motion PSNR by more than 0.5 dB, and the claim the project
+// exists to check, a deblurring method (bad-nerf) beats plain nerf on motion blur, in PSNR and
+// SSIM. A broken trainer, blur model, renderer or metric fails here, not only in the slow
+// quality test.
 //
 // The baseline's tolerances, from measured variation of these runs on the CI machine kind
 // (README, "Regression tracking"): runs at 1, 2 and 4 threads and repeated runs are
 // bit-identical, so the tolerances only have to absorb other platforms: float32 instead of bf16
 // matrix products moved PSNR by <= 0.014 dB, SSIM by <= 0.0006 and NIQE by 0.001 (psnr=0.1,
 // ssim=0.01 and niqe=0.05 leave margins of 7x, 16x and 50x); a second training seed moved PSNR
-// by <= 0.03 dB and NIQE by 0.24. The must-beat gap was 1.21 dB (seed 0) and 1.25 dB (seed 1)
-// against the 0.5 dB required.
+// by <= 0.03 dB and NIQE by 0.24. The sharp-oracle gap was 1.21 dB (seed 0) and 1.25 dB (seed 1)
+// against the 0.5 dB required. bad-nerf over nerf (600 iterations each, the trajectory rate of
+// the quick preset) was +0.25 dB / +0.041 SSIM here (seed 0), +0.09 dB / +0.023 at training
+// seed 1 and +0.07 dB / +0.010 on generator seed 1's scene: the requirement is a strict win in
+// PSNR and a 0.005 SSIM margin (half the smallest gap measured), which the deterministic seed-0
+// run clears by 0.25 dB and 0.036.
 
 #include <gtest/gtest.h>
 
@@ -44,12 +50,12 @@ TEST(RegressE2eTest, TinyMatrixMatchesTheCommittedBaseline) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string runs = dir + "/runs/tiny";
   r = Wsnerf("regress --baseline " + baseline + " --results " + runs +
-             " --require 'sharp-oracle>nerf:psnr@motion' --out " + dir + "/regress.json");
+             " --require 'bad-nerf>nerf:psnr@motion' --out " + dir + "/regress.json");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("PASSED"), std::string::npos) << r.output;
   const Json report = ReadJsonFile(dir + "/regress.json");
   EXPECT_EQ(report["passed"], true);
-  EXPECT_GE(report["requirements"].size(), 2u);  // the baseline's (+0.5 dB) and ours
+  EXPECT_GE(report["requirements"].size(), 4u);  // the baseline's three and ours
   // The real split's NIQE is computed (shipped official model), ARNIQA stays absent.
   const Json real = ReadJsonFile(runs + "/real/scene000/nerf/seed0/results.json");
   EXPECT_TRUE(real["mean"]["niqe"].is_number()) << real["mean"];
