@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "core/atomic_file.h"
+#include "core/json_config.h"
 #include "core/testing.h"
 
 namespace wsnerf {
@@ -155,6 +156,25 @@ TEST(TablesTest, TableTwoComparesWithTheFullModelEvenWhenAnAblationIsBest) {
   EXPECT_EQ(one.cells[1][0].pairs, 1);
   EXPECT_TRUE(one.cells[1][0].NotSignificant());
   EXPECT_NE(RenderMarkdown(one, std::nullopt).find("20.00†"), std::string::npos);
+}
+
+TEST(TablesTest, EveryPaperRowHasItsNativeOrExternalMethod) {
+  const Json paper = ReadJsonFile(std::string(WSNERF_SOURCE_DIR) + "/configs/paper_tables.json");
+  for (const char* external : {"external:deblur-nerf", "external:bad-nerf", "external:dp-nerf",
+                               "external:exblurf", "external:pdrf", "external:deblurring-3dgs",
+                               "external:bags", "external:deepdeblurrf"}) {
+    const std::string row = PaperRowName(external, "table_results");
+    EXPECT_TRUE(paper["table_results"].contains(row)) << external << " -> '" << row << "'";
+  }
+  EXPECT_EQ(PaperRowName("bad-nerf", "table_results"), PaperRowName("external:bad-nerf", "table_results"));
+  EXPECT_EQ(PaperRowName("ws-nerf/no-mamba", "table_ablation"), "w/o Mamba");
+  EXPECT_EQ(PaperRowName("nerf", "table_results"), "");
+  // Both runs of one method stand beside its paper row.
+  Table table = BuildTable(TableOneSpec(), {Record("bad-nerf", "motion", "a", 0, 25),
+                                            Record("external:bad-nerf", "motion", "a", 0, 24)});
+  EXPECT_NE(RenderMarkdown(table, paper).find("| BAD-NeRF | bad-nerf, external:bad-nerf |"),
+            std::string::npos)
+      << RenderMarkdown(table, paper);
 }
 
 }  // namespace
