@@ -17,6 +17,7 @@ PACKAGES=(
   libbenchmark-dev            # micro-benchmarks
   libcli11-dev                # command-line parsing
   libmatio-dev                # MATLAB .mat files (NIQE pristine model)
+  zlib1g-dev                  # the MAT reader inflates compressed variables to validate them
   libssl-dev                  # sha256 (OpenSSL libcrypto)
   libfmt-dev                  # formatted output
   libplplot-dev               # telemetry plots (`wsnerf plot`): PLplot, a plotting library
