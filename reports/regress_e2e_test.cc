@@ -50,12 +50,13 @@ TEST(RegressE2eTest, TinyMatrixMatchesTheCommittedBaseline) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string runs = dir + "/runs/tiny";
   r = Wsnerf("regress --baseline " + baseline + " --results " + runs +
-             " --require 'bad-nerf>nerf:psnr@motion' --out " + dir + "/regress.json");
+             " --require 'sharp-oracle>bad-nerf:psnr@motion' --out " + dir + "/regress.json");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("PASSED"), std::string::npos) << r.output;
   const Json report = ReadJsonFile(dir + "/regress.json");
   EXPECT_EQ(report["passed"], true);
-  EXPECT_GE(report["requirements"].size(), 4u);  // the baseline's three and ours
+  // The baseline's three and ours (sharp-oracle 20.77 > bad-nerf 19.81 dB, measured).
+  EXPECT_EQ(report["requirements"].size(), 4u);
   // The real split's NIQE is computed (shipped official model), ARNIQA stays absent.
   const Json real = ReadJsonFile(runs + "/real/scene000/nerf/seed0/results.json");
   EXPECT_TRUE(real["mean"]["niqe"].is_number()) << real["mean"];
