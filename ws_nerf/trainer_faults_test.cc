@@ -31,23 +31,9 @@ namespace wsnerf {
 namespace {
 
 TrainerOptions SmallOptions() {
-  TrainerOptions o;
+  TrainerOptions o = testing::SmallTrainerOptions();
   o.iterations = 16;
-  o.sampler.patch_size = 8;
-  o.sampler.num_patches = 4;
-  o.field.encoding.num_levels = 6;
-  o.field.encoding.log2_table_size = 12;
-  o.field.encoding.max_resolution = 128;
-  o.field.density_hidden_width = 32;
-  o.field.color_hidden_width = 32;
-  o.render.max_samples_per_ray = 24;
-  o.occupancy.resolution = 16;
-  o.occupancy.update_every = 4;
-  o.occupancy.warmup_steps = 8;
-  o.probe_every = 0;
-  o.checkpoint_every = 4;
-  o.log_every = 2;
-  o.progress_interval_s = 1e9;
+  o.render.stratified = false;
   return o;
 }
 

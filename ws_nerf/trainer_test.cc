@@ -20,27 +20,7 @@
 namespace wsnerf {
 namespace {
 
-TrainerOptions SmallOptions() {
-  TrainerOptions o;
-  o.iterations = 8;
-  o.sampler.patch_size = 8;
-  o.sampler.num_patches = 4;
-  o.field.encoding.num_levels = 6;
-  o.field.encoding.log2_table_size = 12;
-  o.field.encoding.max_resolution = 128;
-  o.field.density_hidden_width = 32;
-  o.field.color_hidden_width = 32;
-  o.render.max_samples_per_ray = 24;
-  o.render.stratified = true;
-  o.occupancy.resolution = 16;
-  o.occupancy.update_every = 4;
-  o.occupancy.warmup_steps = 8;
-  o.probe_every = 0;
-  o.checkpoint_every = 4;
-  o.log_every = 2;
-  o.progress_interval_s = 1e9;
-  return o;
-}
+TrainerOptions SmallOptions() { return testing::SmallTrainerOptions(); }
 
 const Scene& BlurryScene() {
   static const Scene scene = [] {

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "core/scene.h"
+#include "ws_nerf/train_options.h"
 
 namespace wsnerf::testing {
 
@@ -24,5 +25,9 @@ struct PlaneSceneOptions {
 
 // Writes images under dir (images/, images_test/) and returns the Scene (roles by hold).
 Scene MakePlaneScene(const std::string& dir, const PlaneSceneOptions& options);
+
+// A trainer configuration small enough for a unit test on the plane scene (8 iterations of
+// 4 patches of 8x8, a 6-level hash grid, 24 stratified samples per ray, checkpoints every 4).
+TrainerOptions SmallTrainerOptions();
 
 }  // namespace wsnerf::testing
