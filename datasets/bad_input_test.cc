@@ -167,9 +167,7 @@ std::string MatrixText() {
 void ReadConfig(const std::string& path) {
   Json config = ReadJsonFile(path);
   WSNERF_FILE_CHECK(config.is_object() && config.contains("trainer"), path, "lacks trainer");
-  TrainerOptions options;
-  ReadTrainerOptions(config.at("trainer"), path + ": trainer", &options);
-  options.Check();
+  ReadCheckedTrainerOptions(config.at("trainer"), path);
 }
 
 NafNetOptions SmallNafNet() {
@@ -346,8 +344,7 @@ std::vector<Row> Rows() {
          Json j = Json::parse(MatrixText());
          j["methods"] = Json::array();
          return Write(d + "/s.json", j.dump()); },
-       read_matrix, {"no methods"},
-       "MatrixSpec::Check (reports/matrix.cc) names the matrix, not its file", false, false});
+       read_matrix, {"no methods"}});
   add({"matrix JSON", "non-finite", [](auto d) {
          std::string text = MatrixText();
          text.replace(text.find("[0]"), 3, "[1e999]");
@@ -363,9 +360,7 @@ std::vector<Row> Rows() {
          return Write(d + "/config.json", R"({"trainer": {"iterations": "many"}})"); }, ReadConfig,
        {"trainer.iterations"}});
   add({"config JSON", "wrong size", [](auto d) {
-         return Write(d + "/config.json", R"({"trainer": {"iterations": -5}})"); }, ReadConfig, {"iterations"},
-       "range checks (TrainerOptions::Check) do not name the file: OptionsFromConfig in "
-       "methods/run_method.cc should prefix its context", false, false});
+         return Write(d + "/config.json", R"({"trainer": {"iterations": -5}})"); }, ReadConfig, {"iterations"}});
   add({"config JSON", "non-finite", [](auto d) {
          return Write(d + "/config.json", R"({"trainer": {"lr_mlp_init": 1e999}})"); }, ReadConfig,
        {"number is out of range"}});

@@ -47,10 +47,7 @@ bool AllTestViewsHaveGt(const Scene& scene) {
 }
 
 TrainerOptions OptionsFromConfig(const Json& config, const std::string& context) {
-  TrainerOptions options;
-  ReadTrainerOptions(config.at("trainer"), context + ": trainer", &options);
-  options.Check();
-  return options;
+  return ReadCheckedTrainerOptions(config.at("trainer"), context);
 }
 
 Image ReadSrgbImage(const std::string& path) { return ToSrgb(ReadImage(path)); }

@@ -120,7 +120,11 @@ MatrixSpec ParseMatrix(const Json& json, const std::string& source, const std::s
     }
   }
   reader.Finish();
-  spec.Check();
+  try {
+    spec.Check();
+  } catch (const UserError& e) {  // the file's path first, like every other reader error
+    throw UserError(source + ": " + e.what());
+  }
   return spec;
 }
 

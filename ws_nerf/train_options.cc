@@ -279,6 +279,17 @@ void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOpt
   r.Finish();
 }
 
+TrainerOptions ReadCheckedTrainerOptions(const Json& trainer, const std::string& file) {
+  TrainerOptions options;
+  ReadTrainerOptions(trainer, file + ": trainer", &options);
+  try {
+    options.Check();
+  } catch (const UserError& e) {
+    throw UserError(file + ": " + e.what());
+  }
+  return options;
+}
+
 double ExponentialDecay(double init, double final_value, int64_t step, int64_t total) {
   if (total <= 0) return init;
   const double t = std::min(1.0, std::max(0.0, static_cast<double>(step) / total));

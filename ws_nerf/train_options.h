@@ -85,6 +85,9 @@ Json TrainerOptionsToJson(const TrainerOptions& options);
 // Reads every key of `json` over `options` (missing keys keep their value); unknown keys and
 // wrong types throw UserError naming `context` and the key.
 void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOptions* options);
+// The trainer block of a run's config read over the defaults and range-checked (Check()); every
+// error, a range error included, starts with `file` so that the user knows which config it was.
+TrainerOptions ReadCheckedTrainerOptions(const Json& trainer, const std::string& file);
 
 // Exponential decay lr(t) = init * (final / init)^(t / total), t clamped to [0, total].
 double ExponentialDecay(double init, double final_value, int64_t step, int64_t total);
