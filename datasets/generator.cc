@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <random>
+#include <utility>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -197,171 +198,301 @@ GeneratorPreset GeneratorOptions::ResolvedPreset() const {
   return p;
 }
 
-Json GenerateOneScene(const std::string& dir, BlurSplit split, bool is_test_scene,
-                      uint64_t scene_seed, const GeneratorPreset& preset, int num_views,
-                      int threads, bool write_linear_exr) {
-  preset.Check();
-  using internal::HashCombine;
-  using internal::UniformReal;
-  const int w = preset.width, h = preset.height;
-  const bool real_test = split == BlurSplit::kReal && is_test_scene;
+namespace {
+
+// What every view of one scene shares: the scene, the parameters drawn once per scene and the
+// output options. Filled by SetUpScene, read by the per-view steps.
+struct SceneSetup {
+  std::string dir;
+  BlurSplit split = BlurSplit::kMotion;
+  bool real_test = false;  // real/test scenes get no sharp GT (nv/, images_test/)
+  GeneratorPreset preset;
+  int threads = 0;
+  bool write_linear_exr = false;
+  ProceduralScene scene;       // with its auto exposure set
+  double low_light = 1.0;      // real-like under-exposure of the capture (1 elsewhere)
+  double typical_depth = 1.0;  // median probe depth: scales the motion extent to pixels
+  double sb_direction = 0.0;   // SB: blur direction shared by the views (rad)
+  MotionSamplerOptions motion;
+  RealismOptions realism;
+};
+
+// The sub-samples of one training view's exposure; `central` is the one whose depth is kept
+// (the view pose itself: central sub-frame or pinhole).
+struct ViewExposure {
+  std::vector<ExposureSample> samples;
+  int central = 0;
+};
+
+// One rendered view: its Scene entry, its generator.json record and its depth map.
+struct GeneratedView {
+  View view;
+  Json record;
+  std::vector<float> depth;
+};
+
+void CreateSceneFolders(const std::string& dir, bool real_test, bool write_linear_exr) {
   CreateDirectories(dir + "/blur");
   if (!real_test) {
     CreateDirectories(dir + "/nv");
     CreateDirectories(dir + "/images_test");
   }
   if (write_linear_exr) CreateDirectories(dir + "/linear");
+}
 
+ProceduralScene MakeSceneOfSplit(BlurSplit split, uint64_t seed) {
   ProceduralSceneOptions scene_options;
   if (split == BlurSplit::kSb) scene_options.light_power = 1.6;  // more saturated highlights
-  ProceduralScene scene = MakeProceduralScene(HashCombine(scene_seed, 1), scene_options);
-  std::vector<Camera> cameras = MakeForwardFacingRig(scene, HashCombine(scene_seed, 2), w, h, num_views);
-  std::mt19937_64 scene_rng(HashCombine(scene_seed, 3));
+  return MakeProceduralScene(seed, scene_options);
+}
 
-  // Auto exposure from a small probe render of the middle view: mean radiance -> 0.3.
-  Camera probe = cameras[num_views / 2];
-  double probe_scale = std::min(1.0, 48.0 / w);
-  Camera small = probe.Scaled(probe_scale);
-  small.width = std::max(8, static_cast<int>(std::lround(w * probe_scale)));
-  small.height = std::max(8, static_cast<int>(std::lround(h * probe_scale)));
+// A small pinhole render of `view` (at most 48 px wide): cheap enough to measure the exposure
+// and the typical depth of the scene before the real renders.
+RayTracerOutput RenderProbe(const ProceduralScene& scene, const Camera& view, int width, int height,
+                            int threads, uint64_t seed) {
+  const double probe_scale = std::min(1.0, 48.0 / width);
+  Camera small = view.Scaled(probe_scale);
+  small.width = std::max(8, static_cast<int>(std::lround(width * probe_scale)));
+  small.height = std::max(8, static_cast<int>(std::lround(height * probe_scale)));
   RayTracerOptions probe_options;
   probe_options.threads = threads;
-  probe_options.seed = HashCombine(scene_seed, 4);
-  RayTracerOutput probe_render = RenderPinhole(scene, small, probe_options);
+  probe_options.seed = seed;
+  return RenderPinhole(scene, small, probe_options);
+}
+
+// Auto exposure: the scale that brings the probe's mean radiance to 0.3.
+double AutoExposure(const RayTracerOutput& probe) {
   double mean = 0;
-  for (float v : probe_render.radiance) mean += v;
-  mean /= std::max<size_t>(1, probe_render.radiance.size());
-  scene.exposure = std::clamp(0.3 / std::max(mean, 1e-6), 0.05, 50.0);
-  double low_light = 1.0;
-  if (split == BlurSplit::kReal) {
-    low_light = UniformReal(scene_rng, 0.2, 0.45);  // real-like: under-exposed capture
-  }
-  const double typical_depth = Median(probe_render.depth);
-  const double sb_direction = UniformReal(scene_rng, 0, 2 * kPi);  // SB: shared blur direction
+  for (float v : probe.radiance) mean += v;
+  mean /= std::max<size_t>(1, probe.radiance.size());
+  return std::clamp(0.3 / std::max(mean, 1e-6), 0.05, 50.0);
+}
 
-  MotionSamplerOptions motion_options;
+// Motion extent range of the split (SB: 2-5% of the width), times the preset's study scale.
+MotionSamplerOptions MotionOptionsFor(BlurSplit split, double motion_blur_scale) {
+  MotionSamplerOptions o;
   if (split == BlurSplit::kSb) {
-    motion_options.min_blur_fraction = 0.02;
-    motion_options.max_blur_fraction = 0.05;
+    o.min_blur_fraction = 0.02;
+    o.max_blur_fraction = 0.05;
   }
-  motion_options.min_blur_fraction *= preset.motion_blur_scale;
-  motion_options.max_blur_fraction *= preset.motion_blur_scale;
-  const RealismOptions realism = RealismFor(split);
+  o.min_blur_fraction *= motion_blur_scale;
+  o.max_blur_fraction *= motion_blur_scale;
+  return o;
+}
 
-  Json views = Json::array();
-  std::vector<float> min_depth, max_depth;
-  Scene out_scene;
-  out_scene.root = dir;
-  out_scene.name = fs::path(dir).filename().string();
-  out_scene.hold = kHold;
-  out_scene.color_space = ColorSpace::kSrgb;
-  for (int i = 0; i < num_views; ++i) {
-    const std::string stem = ViewStem(i);
-    const bool test_view = IsHoldTestIndex(i, kHold);
-    const Camera& cam = cameras[i];
-    const uint64_t view_seed = HashCombine(scene_seed, 100 + static_cast<uint64_t>(i));
-    std::mt19937_64 view_rng(view_seed);
-    Json record{{"index", i}, {"name", stem}, {"role", test_view ? "test" : "train"}};
-
-    RayTracerOptions sharp_options;
-    sharp_options.pixel_samples = preset.sharp_pixel_samples;
-    sharp_options.shadow_samples = preset.shadow_samples;
-    sharp_options.threads = threads;
-    sharp_options.seed = HashCombine(view_seed, 7);
-
-    View view;
-    view.name = stem;
-    view.camera = cam;
-    std::vector<float> depth;
-    if (test_view) {
-      if (!real_test) {
-        RayTracerOutput sharp = RenderPinhole(scene, cam, sharp_options);
-        WritePng(dir + "/nv/" + stem + ".png", Gamma(sharp.radiance), w, h);
-        if (write_linear_exr) WriteExr(dir + "/linear/sharp_" + stem + ".exr", sharp.radiance, w, h, 3);
-        depth = sharp.depth;
-        view.image_path = "nv/" + stem + ".png";
-      } else {
-        RayTracerOptions d = sharp_options;
-        d.pixel_samples = 1;
-        ProceduralScene dark = scene;
-        depth = RenderPinhole(dark, cam, d).depth;  // only for the bounds
-      }
-    } else {
-      std::vector<ExposureSample> samples;
-      int central = 0;
-      const int m = preset.motion_subframes;
-      if (split == BlurSplit::kMotion || split == BlurSplit::kReal) {
-        MotionTrajectory tr = SampleMotionTrajectory(view_rng, cam, typical_depth, -1, motion_options);
-        samples = MotionSamples(cam.world_from_camera, tr, m);
-        central = m / 2;
-        record["motion"] = tr.ToJson();
-        record["subframes"] = m;
-      } else if (split == BlurSplit::kDefocus) {
-        DefocusParams df = SampleDefocus(view_rng, scene, cam, 1.0);
-        samples = DefocusSamples(cam.world_from_camera, df, preset.aperture_samples);
-        record["defocus"] = df.ToJson();
-        record["aperture_samples"] = preset.aperture_samples;
-      } else {  // SB: motion + defocus with correlated directions
-        double dir_rad = std::fmod(sb_direction + internal::Normal(view_rng, 0.0, 0.25) + 4 * kPi, 2 * kPi);
-        MotionTrajectory tr = SampleMotionTrajectory(view_rng, cam, typical_depth, dir_rad, motion_options);
-        DefocusParams df = SampleDefocus(view_rng, scene, cam, 0.6);
-        int n = std::max(m, preset.aperture_samples);
-        if (n % 2 == 0) ++n;
-        samples = MotionDefocusSamples(cam.world_from_camera, tr, df, n);
-        central = n / 2;
-        record["motion"] = tr.ToJson();
-        record["defocus"] = df.ToJson();
-        record["subframes"] = n;
-      }
-      RayTracerOptions blur_options = sharp_options;
-      blur_options.pixel_samples = preset.pixel_samples;
-      blur_options.depth_sample = central;
-      RayTracerOutput blur = RenderAverage(scene, cam, samples, blur_options);
-      if (low_light != 1.0) {
-        for (float& v : blur.radiance) v = static_cast<float>(v * low_light);
-      }
-      RealismRecord rr;
-      std::vector<uint8_t> sat;
-      std::vector<float> lq = ApplyRealism(blur.radiance, w, h, view_rng, realism, &rr, &sat);
-      record["realism"] = rr.ToJson();
-      WritePng(dir + "/blur/" + stem + ".png", lq, w, h);
-      view.image_path = "blur/" + stem + ".png";
-      if (write_linear_exr) {
-        WriteExr(dir + "/linear/blur_" + stem + ".exr", blur.radiance, w, h, 3);
-        std::vector<float> mask(sat.size() * 3);
-        for (size_t k = 0; k < sat.size(); ++k) mask[k * 3] = mask[k * 3 + 1] = mask[k * 3 + 2] = sat[k];
-        WritePng(dir + "/linear/sat_" + stem + ".png", mask, w, h);
-      }
-      if (!real_test) {
-        // GT = the central sub-frame (motion) / pinhole render (defocus): the view pose itself.
-        RayTracerOutput sharp = RenderPinhole(scene, cam, sharp_options);
-        std::vector<float> gt = sharp.radiance;
-        if (low_light != 1.0) {
-          for (float& v : gt) v = static_cast<float>(v * low_light);
-        }
-        WritePng(dir + "/images_test/" + stem + ".png", Gamma(gt), w, h);
-        if (write_linear_exr) WriteExr(dir + "/linear/sharp_" + stem + ".exr", gt, w, h, 3);
-        view.sharp_path = "images_test/" + stem + ".png";
-      }
-      depth = blur.depth;
-    }
-    if (write_linear_exr && !depth.empty()) WriteExr(dir + "/linear/depth_" + stem + ".exr", depth, w, h, 1);
-    if (!depth.empty()) {
-      min_depth.push_back(*std::min_element(depth.begin(), depth.end()));
-      max_depth.push_back(*std::max_element(depth.begin(), depth.end()));
-    }
-    view.role = test_view ? ViewRole::kTest : ViewRole::kTrain;
-    out_scene.views.push_back(view);
-    views.push_back(record);
+// The scene-level draws, in the order that fixes the random streams: scene (seed 1), exposure
+// from the probe of the middle view (seed 4), then low light and SB direction (stream 3).
+SceneSetup SetUpScene(const std::string& dir, BlurSplit split, bool real_test, uint64_t scene_seed,
+                      const GeneratorPreset& preset, const Camera& middle_view, int threads,
+                      bool write_linear_exr, ProceduralScene scene) {
+  using internal::HashCombine;
+  using internal::UniformReal;
+  SceneSetup s;
+  s.dir = dir;
+  s.split = split;
+  s.real_test = real_test;
+  s.preset = preset;
+  s.threads = threads;
+  s.write_linear_exr = write_linear_exr;
+  s.scene = std::move(scene);
+  std::mt19937_64 scene_rng(HashCombine(scene_seed, 3));
+  const RayTracerOutput probe = RenderProbe(s.scene, middle_view, preset.width, preset.height,
+                                            threads, HashCombine(scene_seed, 4));
+  s.scene.exposure = AutoExposure(probe);
+  if (split == BlurSplit::kReal) {
+    s.low_light = UniformReal(scene_rng, 0.2, 0.45);  // real-like: under-exposed capture
   }
-  out_scene.near = 0.9 * *std::min_element(min_depth.begin(), min_depth.end());
-  out_scene.far = 1.1 * *std::max_element(max_depth.begin(), max_depth.end());
+  s.typical_depth = Median(probe.depth);
+  s.sb_direction = UniformReal(scene_rng, 0, 2 * kPi);  // drawn on every split: same streams
+  s.motion = MotionOptionsFor(split, preset.motion_blur_scale);
+  s.realism = RealismFor(split);
+  return s;
+}
 
-  SceneWriteOptions write_options;
-  WriteScenePoseFiles(dir, out_scene, write_options);
+// Options of the sharp renders of a view (GT and test views); the blurry render derives from it.
+RayTracerOptions SharpRenderOptions(const SceneSetup& s, uint64_t view_seed) {
+  RayTracerOptions o;
+  o.pixel_samples = s.preset.sharp_pixel_samples;
+  o.shadow_samples = s.preset.shadow_samples;
+  o.threads = s.threads;
+  o.seed = internal::HashCombine(view_seed, 7);
+  return o;
+}
 
+void ScaleRadiance(double factor, std::vector<float>* radiance) {
+  if (factor == 1.0) return;
+  for (float& v : *radiance) v = static_cast<float>(v * factor);
+}
+
+ViewExposure SampleMotionExposure(const SceneSetup& s, const Camera& cam, std::mt19937_64& rng,
+                                  Json* record) {
+  const int m = s.preset.motion_subframes;
+  MotionTrajectory tr = SampleMotionTrajectory(rng, cam, s.typical_depth, -1, s.motion);
+  ViewExposure e;
+  e.samples = MotionSamples(cam.world_from_camera, tr, m);
+  e.central = m / 2;
+  (*record)["motion"] = tr.ToJson();
+  (*record)["subframes"] = m;
+  return e;
+}
+
+ViewExposure SampleDefocusExposure(const SceneSetup& s, const Camera& cam, std::mt19937_64& rng,
+                                   Json* record) {
+  DefocusParams df = SampleDefocus(rng, s.scene, cam, 1.0);
+  ViewExposure e;
+  e.samples = DefocusSamples(cam.world_from_camera, df, s.preset.aperture_samples);
+  (*record)["defocus"] = df.ToJson();
+  (*record)["aperture_samples"] = s.preset.aperture_samples;
+  return e;
+}
+
+// SB: motion + defocus with the blur direction correlated across the views.
+ViewExposure SampleSbExposure(const SceneSetup& s, const Camera& cam, std::mt19937_64& rng,
+                              Json* record) {
+  const double dir_rad =
+      std::fmod(s.sb_direction + internal::Normal(rng, 0.0, 0.25) + 4 * kPi, 2 * kPi);
+  MotionTrajectory tr = SampleMotionTrajectory(rng, cam, s.typical_depth, dir_rad, s.motion);
+  DefocusParams df = SampleDefocus(rng, s.scene, cam, 0.6);
+  int n = std::max(s.preset.motion_subframes, s.preset.aperture_samples);
+  if (n % 2 == 0) ++n;  // odd, so that a central sub-frame exists
+  ViewExposure e;
+  e.samples = MotionDefocusSamples(cam.world_from_camera, tr, df, n);
+  e.central = n / 2;
+  (*record)["motion"] = tr.ToJson();
+  (*record)["defocus"] = df.ToJson();
+  (*record)["subframes"] = n;
+  return e;
+}
+
+ViewExposure SampleViewExposure(const SceneSetup& s, const Camera& cam, std::mt19937_64& rng,
+                                Json* record) {
+  switch (s.split) {
+    case BlurSplit::kMotion:
+    case BlurSplit::kReal: return SampleMotionExposure(s, cam, rng, record);
+    case BlurSplit::kDefocus: return SampleDefocusExposure(s, cam, rng, record);
+    case BlurSplit::kSb: return SampleSbExposure(s, cam, rng, record);
+  }
+  return {};
+}
+
+// A test view: nv/NNN.png, the sharp render (none on real/test scenes, where only the depth is
+// rendered, for the bounds). Returns the depth map.
+std::vector<float> RenderTestView(const SceneSetup& s, const Camera& cam, const std::string& stem,
+                                  const RayTracerOptions& sharp_options, View* view) {
+  const int w = s.preset.width, h = s.preset.height;
+  if (s.real_test) {
+    RayTracerOptions depth_only = sharp_options;
+    depth_only.pixel_samples = 1;
+    return RenderPinhole(s.scene, cam, depth_only).depth;
+  }
+  RayTracerOutput sharp = RenderPinhole(s.scene, cam, sharp_options);
+  WritePng(s.dir + "/nv/" + stem + ".png", Gamma(sharp.radiance), w, h);
+  if (s.write_linear_exr) {
+    WriteExr(s.dir + "/linear/sharp_" + stem + ".exr", sharp.radiance, w, h, 3);
+  }
+  view->image_path = "nv/" + stem + ".png";
+  return sharp.depth;
+}
+
+// The RSBlur realism pipeline on the blurry radiance: blur/NNN.png (and the linear radiance and
+// saturation mask under linear/).
+void WriteDegradedView(const SceneSetup& s, const std::string& stem,
+                       const std::vector<float>& radiance, std::mt19937_64& rng, View* view,
+                       Json* record) {
+  const int w = s.preset.width, h = s.preset.height;
+  RealismRecord rr;
+  std::vector<uint8_t> sat;
+  std::vector<float> lq = ApplyRealism(radiance, w, h, rng, s.realism, &rr, &sat);
+  (*record)["realism"] = rr.ToJson();
+  WritePng(s.dir + "/blur/" + stem + ".png", lq, w, h);
+  view->image_path = "blur/" + stem + ".png";
+  if (s.write_linear_exr) {
+    WriteExr(s.dir + "/linear/blur_" + stem + ".exr", radiance, w, h, 3);
+    std::vector<float> mask(sat.size() * 3);
+    for (size_t k = 0; k < sat.size(); ++k) {
+      mask[k * 3] = mask[k * 3 + 1] = mask[k * 3 + 2] = sat[k];
+    }
+    WritePng(s.dir + "/linear/sat_" + stem + ".png", mask, w, h);
+  }
+}
+
+// GT of a training view, images_test/NNN.png: the central sub-frame (motion) / pinhole render
+// (defocus), i.e. the view pose itself, under the same low light as the capture.
+void WriteTrainingGroundTruth(const SceneSetup& s, const Camera& cam, const std::string& stem,
+                              const RayTracerOptions& sharp_options, View* view) {
+  const int w = s.preset.width, h = s.preset.height;
+  RayTracerOutput sharp = RenderPinhole(s.scene, cam, sharp_options);
+  std::vector<float> gt = sharp.radiance;
+  ScaleRadiance(s.low_light, &gt);
+  WritePng(s.dir + "/images_test/" + stem + ".png", Gamma(gt), w, h);
+  if (s.write_linear_exr) WriteExr(s.dir + "/linear/sharp_" + stem + ".exr", gt, w, h, 3);
+  view->sharp_path = "images_test/" + stem + ".png";
+}
+
+// A training view: blurry exposure, degraded; and its sharp GT unless real/test. Returns the
+// depth map of the central sub-sample.
+std::vector<float> RenderTrainingView(const SceneSetup& s, const Camera& cam,
+                                      const std::string& stem,
+                                      const RayTracerOptions& sharp_options, std::mt19937_64& rng,
+                                      View* view, Json* record) {
+  const ViewExposure exposure = SampleViewExposure(s, cam, rng, record);
+  RayTracerOptions blur_options = sharp_options;
+  blur_options.pixel_samples = s.preset.pixel_samples;
+  blur_options.depth_sample = exposure.central;
+  RayTracerOutput blur = RenderAverage(s.scene, cam, exposure.samples, blur_options);
+  ScaleRadiance(s.low_light, &blur.radiance);
+  WriteDegradedView(s, stem, blur.radiance, rng, view, record);
+  if (!s.real_test) WriteTrainingGroundTruth(s, cam, stem, sharp_options, view);
+  return blur.depth;
+}
+
+// View `index` of the rig: its images, linear depth, Scene entry and generator.json record.
+GeneratedView GenerateOneView(const SceneSetup& s, const Camera& cam, int index,
+                              uint64_t scene_seed) {
+  const std::string stem = ViewStem(index);
+  const bool test_view = IsHoldTestIndex(index, kHold);
+  const uint64_t view_seed = internal::HashCombine(scene_seed, 100 + static_cast<uint64_t>(index));
+  std::mt19937_64 view_rng(view_seed);
+  GeneratedView out;
+  out.record = Json{{"index", index}, {"name", stem}, {"role", test_view ? "test" : "train"}};
+  out.view.name = stem;
+  out.view.camera = cam;
+  const RayTracerOptions sharp_options = SharpRenderOptions(s, view_seed);
+  if (test_view) {
+    out.depth = RenderTestView(s, cam, stem, sharp_options, &out.view);
+  } else {
+    out.depth = RenderTrainingView(s, cam, stem, sharp_options, view_rng, &out.view, &out.record);
+  }
+  if (s.write_linear_exr && !out.depth.empty()) {
+    const int w = s.preset.width, h = s.preset.height;
+    WriteExr(s.dir + "/linear/depth_" + stem + ".exr", out.depth, w, h, 1);
+  }
+  out.view.role = test_view ? ViewRole::kTest : ViewRole::kTrain;
+  return out;
+}
+
+Scene EmptySceneRecord(const std::string& dir) {
+  Scene scene;
+  scene.root = dir;
+  scene.name = fs::path(dir).filename().string();
+  scene.hold = kHold;
+  scene.color_space = ColorSpace::kSrgb;
+  return scene;
+}
+
+// near/far: 10% margins around the depth range of all views.
+void SetSceneBounds(const std::vector<float>& min_depth, const std::vector<float>& max_depth,
+                    Scene* scene) {
+  scene->near = 0.9 * *std::min_element(min_depth.begin(), min_depth.end());
+  scene->far = 1.1 * *std::max_element(max_depth.begin(), max_depth.end());
+}
+
+// The scene's generator.json: every sampled parameter, no timings (byte-identical per seed).
+Json SceneRecordJson(const SceneSetup& s, bool is_test_scene, uint64_t scene_seed, int num_views,
+                     const Scene& out_scene, const Json& views) {
+  const GeneratorPreset& preset = s.preset;
   Json j;
-  j["split"] = BlurSplitName(split);
+  j["split"] = BlurSplitName(s.split);
   j["role"] = is_test_scene ? "test" : "train";
   j["scene_seed"] = scene_seed;
   j["preset"] = {{"name", preset.name},
@@ -377,15 +508,50 @@ Json GenerateOneScene(const std::string& dir, BlurSplit split, bool is_test_scen
   j["hold"] = kHold;
   j["near"] = out_scene.near;
   j["far"] = out_scene.far;
-  j["low_light_factor"] = low_light;
-  j["typical_depth"] = typical_depth;
-  if (split == BlurSplit::kSb) j["sb_direction_rad"] = sb_direction;
-  j["realism_options"] = {{"iso_min", realism.iso_min}, {"iso_max", realism.iso_max},
-                          {"alpha_min", realism.alpha_min}, {"alpha_max", realism.alpha_max},
-                          {"gamma", realism.gamma}, {"demosaic", "malvar2004"}};
-  j["test_gt"] = !real_test;
-  j["scene"] = ProceduralSceneJson(scene);
+  j["low_light_factor"] = s.low_light;
+  j["typical_depth"] = s.typical_depth;
+  if (s.split == BlurSplit::kSb) j["sb_direction_rad"] = s.sb_direction;
+  j["realism_options"] = {{"iso_min", s.realism.iso_min}, {"iso_max", s.realism.iso_max},
+                          {"alpha_min", s.realism.alpha_min}, {"alpha_max", s.realism.alpha_max},
+                          {"gamma", s.realism.gamma}, {"demosaic", "malvar2004"}};
+  j["test_gt"] = !s.real_test;
+  j["scene"] = ProceduralSceneJson(s.scene);
   j["views"] = views;
+  return j;
+}
+
+}  // namespace
+
+Json GenerateOneScene(const std::string& dir, BlurSplit split, bool is_test_scene,
+                      uint64_t scene_seed, const GeneratorPreset& preset, int num_views,
+                      int threads, bool write_linear_exr) {
+  preset.Check();
+  using internal::HashCombine;
+  const bool real_test = split == BlurSplit::kReal && is_test_scene;
+  CreateSceneFolders(dir, real_test, write_linear_exr);
+  ProceduralScene scene = MakeSceneOfSplit(split, HashCombine(scene_seed, 1));
+  const std::vector<Camera> cameras = MakeForwardFacingRig(scene, HashCombine(scene_seed, 2),
+                                                           preset.width, preset.height, num_views);
+  const SceneSetup setup =
+      SetUpScene(dir, split, real_test, scene_seed, preset, cameras[num_views / 2], threads,
+                 write_linear_exr, std::move(scene));
+
+  Scene out_scene = EmptySceneRecord(dir);
+  Json views = Json::array();
+  std::vector<float> min_depth, max_depth;
+  for (int i = 0; i < num_views; ++i) {
+    GeneratedView v = GenerateOneView(setup, cameras[i], i, scene_seed);
+    if (!v.depth.empty()) {
+      min_depth.push_back(*std::min_element(v.depth.begin(), v.depth.end()));
+      max_depth.push_back(*std::max_element(v.depth.begin(), v.depth.end()));
+    }
+    out_scene.views.push_back(std::move(v.view));
+    views.push_back(std::move(v.record));
+  }
+  SetSceneBounds(min_depth, max_depth, &out_scene);
+  WriteScenePoseFiles(dir, out_scene, SceneWriteOptions());
+
+  Json j = SceneRecordJson(setup, is_test_scene, scene_seed, num_views, out_scene, views);
   WriteJsonFile(dir + "/generator.json", j);
   return j;
 }

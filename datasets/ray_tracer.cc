@@ -56,9 +56,170 @@ double TorusSdf(const Eigen::Vector3d& p, double big_r, double small_r) {
   return std::hypot(k, p.y()) - small_r;
 }
 
-// Intersects one shape; on a hit closer than hit->t fills hit (normal, pattern coords).
-bool IntersectShape(const Shape& s, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max,
-                    Hit* hit, bool need_shading) {
+// Which surface of a cylinder a ray hit (its normal and pattern coordinates differ).
+enum class CylinderPart { kSide, kBottomCap, kTopCap };
+
+// Normal and pattern coordinates of a hit, in the shape's local frame.
+struct LocalShading {
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+  double u = 0, v = 0;
+};
+
+// Sphere: the bounding sphere [b0, b1] is the sphere itself.
+bool SphereDistance(double b0, double b1, double* t) {
+  *t = b0 > kEps ? b0 : b1;
+  return *t > kEps;
+}
+
+LocalShading SphereShading(const Eigen::Vector3d& q) {
+  LocalShading s;
+  s.normal = q.normalized();
+  Triplanar(q, s.normal, &s.u, &s.v);
+  return s;
+}
+
+// Box of half extents `half` centred at the origin: slab test.
+bool BoxDistance(const Eigen::Vector3d& half, const Eigen::Vector3d& ol, const Eigen::Vector3d& dl,
+                 double* t) {
+  double tmin = -1e30, tmax = 1e30;
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(dl[i]) < 1e-12) {
+      if (std::abs(ol[i]) > half[i]) return false;
+      continue;
+    }
+    double ta = (-half[i] - ol[i]) / dl[i], tb = (half[i] - ol[i]) / dl[i];
+    if (ta > tb) std::swap(ta, tb);
+    tmin = std::max(tmin, ta);
+    tmax = std::min(tmax, tb);
+  }
+  if (tmax < tmin || tmax <= kEps) return false;
+  *t = tmin > kEps ? tmin : tmax;
+  return true;
+}
+
+// The face normal is the axis along which the hit point is relatively farthest out.
+LocalShading BoxShading(const Eigen::Vector3d& half, const Eigen::Vector3d& q) {
+  int axis = 0;
+  double best = -1;
+  for (int i = 0; i < 3; ++i) {
+    double f = std::abs(q[i]) / half[i];
+    if (f > best) {
+      best = f;
+      axis = i;
+    }
+  }
+  LocalShading s;
+  s.normal[axis] = q[axis] > 0 ? 1 : -1;
+  Triplanar(q, s.normal, &s.u, &s.v);
+  return s;
+}
+
+// Cylinder along local y, radius `rad`, y in [-hh, hh]: the side, then the two caps.
+bool CylinderDistance(double rad, double hh, const Eigen::Vector3d& ol, const Eigen::Vector3d& dl,
+                      double* t, CylinderPart* part) {
+  double best = 1e30;
+  bool found = false;
+  double a = dl.x() * dl.x() + dl.z() * dl.z();
+  if (a > 1e-14) {
+    double b = ol.x() * dl.x() + ol.z() * dl.z();
+    double c = ol.x() * ol.x() + ol.z() * ol.z() - rad * rad;
+    double disc = b * b - a * c;
+    if (disc >= 0) {
+      double sq = std::sqrt(disc);
+      for (double tc : {(-b - sq) / a, (-b + sq) / a}) {
+        if (tc > kEps && tc < best && std::abs(ol.y() + tc * dl.y()) <= hh) {
+          best = tc;
+          *part = CylinderPart::kSide;
+          found = true;
+          break;
+        }
+      }
+    }
+  }
+  if (std::abs(dl.y()) > 1e-14) {
+    for (double cap : {-hh, hh}) {
+      double tc = (cap - ol.y()) / dl.y();
+      if (tc > kEps && tc < best) {
+        double x = ol.x() + tc * dl.x(), z = ol.z() + tc * dl.z();
+        if (x * x + z * z <= rad * rad) {
+          best = tc;
+          *part = cap > 0 ? CylinderPart::kTopCap : CylinderPart::kBottomCap;
+          found = true;
+        }
+      }
+    }
+  }
+  *t = best;
+  return found;
+}
+
+// Side: the pattern wraps around (u = arc length); caps: planar.
+LocalShading CylinderShading(double rad, CylinderPart part, const Eigen::Vector3d& q) {
+  LocalShading s;
+  if (part == CylinderPart::kSide) {
+    s.normal = Eigen::Vector3d(q.x(), 0, q.z()).normalized();
+    s.u = std::atan2(q.z(), q.x()) * rad;
+    s.v = q.y();
+  } else {
+    s.normal = Eigen::Vector3d(0, part == CylinderPart::kTopCap ? 1 : -1, 0);
+    s.u = q.x();
+    s.v = q.z();
+  }
+  return s;
+}
+
+// Torus around local y: sphere tracing of its SDF inside the bounding interval [b0, b1].
+bool TorusDistance(double big_r, double small_r, double b0, double b1, const Eigen::Vector3d& ol,
+                   const Eigen::Vector3d& dl, double* t) {
+  double tc = std::max(b0, kEps);
+  for (int step = 0; step < 160 && tc < b1; ++step) {
+    double dist = TorusSdf(ol + tc * dl, big_r, small_r);
+    if (dist < 1e-5) {
+      *t = tc;
+      return true;
+    }
+    tc += dist;
+  }
+  return false;
+}
+
+LocalShading TorusShading(double big_r, double small_r, const Eigen::Vector3d& q) {
+  LocalShading s;
+  double k = std::hypot(q.x(), q.z());
+  double f = k > 1e-12 ? 1.0 - big_r / k : 0.0;
+  s.normal = Eigen::Vector3d(q.x() * f, q.y(), q.z() * f).normalized();
+  s.u = std::atan2(q.z(), q.x()) * big_r;
+  s.v = std::atan2(q.y(), k - big_r) * small_r * 2.0;
+  return s;
+}
+
+// First hit distance of the local ray (ol, dl) with shape s; [b0, b1] is its bounding-sphere
+// interval. `part` is set for cylinders.
+bool LocalDistance(const Shape& s, const Eigen::Vector3d& ol, const Eigen::Vector3d& dl, double b0,
+                   double b1, double* t, CylinderPart* part) {
+  switch (s.type) {
+    case ShapeType::kSphere: return SphereDistance(b0, b1, t);
+    case ShapeType::kBox: return BoxDistance(s.size, ol, dl, t);
+    case ShapeType::kCylinder: return CylinderDistance(s.size.x(), s.size.y(), ol, dl, t, part);
+    case ShapeType::kTorus: return TorusDistance(s.size.x(), s.size.y(), b0, b1, ol, dl, t);
+  }
+  return false;
+}
+
+LocalShading ShadeLocal(const Shape& s, CylinderPart part, const Eigen::Vector3d& q) {
+  switch (s.type) {
+    case ShapeType::kSphere: return SphereShading(q);
+    case ShapeType::kBox: return BoxShading(s.size, q);
+    case ShapeType::kCylinder: return CylinderShading(s.size.x(), part, q);
+    case ShapeType::kTorus: return TorusShading(s.size.x(), s.size.y(), q);
+  }
+  return {};
+}
+
+// Intersects one shape; on a hit closer than hit->t fills hit (normal, pattern coords). The
+// bounding sphere rejects most rays before the ray is moved into the shape's local frame.
+bool IntersectShape(const Shape& s, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                    double t_max, Hit* hit, bool need_shading) {
   double b0, b1;
   if (!SphereInterval(o, d, s.center, s.bound_radius, &b0, &b1)) return false;
   if (b0 > t_max) return false;
@@ -66,122 +227,15 @@ bool IntersectShape(const Shape& s, const Eigen::Vector3d& o, const Eigen::Vecto
   Eigen::Vector3d ol = r.transpose() * (o - s.center);
   Eigen::Vector3d dl = r.transpose() * d;
   double t = -1;
-  Eigen::Vector3d nl;
-  double u = 0, v = 0;
-  switch (s.type) {
-    case ShapeType::kSphere: {
-      double rad = s.size.x();
-      double t0 = b0, t1 = b1;  // the bounding sphere is the sphere
-      (void)rad;
-      t = t0 > kEps ? t0 : t1;
-      if (t <= kEps) return false;
-      if (need_shading) {
-        Eigen::Vector3d q = ol + t * dl;
-        nl = q.normalized();
-        Triplanar(q, nl, &u, &v);
-      }
-      break;
-    }
-    case ShapeType::kBox: {
-      const Eigen::Vector3d& h = s.size;
-      double tmin = -1e30, tmax = 1e30;
-      for (int i = 0; i < 3; ++i) {
-        if (std::abs(dl[i]) < 1e-12) {
-          if (std::abs(ol[i]) > h[i]) return false;
-          continue;
-        }
-        double ta = (-h[i] - ol[i]) / dl[i], tb = (h[i] - ol[i]) / dl[i];
-        if (ta > tb) std::swap(ta, tb);
-        tmin = std::max(tmin, ta);
-        tmax = std::min(tmax, tb);
-      }
-      if (tmax < tmin || tmax <= kEps) return false;
-      t = tmin > kEps ? tmin : tmax;
-      if (need_shading) {
-        Eigen::Vector3d q = ol + t * dl;
-        int axis = 0;
-        double best = -1;
-        for (int i = 0; i < 3; ++i) {
-          double f = std::abs(q[i]) / h[i];
-          if (f > best) { best = f; axis = i; }
-        }
-        nl = Eigen::Vector3d::Zero();
-        nl[axis] = q[axis] > 0 ? 1 : -1;
-        Triplanar(q, nl, &u, &v);
-      }
-      break;
-    }
-    case ShapeType::kCylinder: {
-      double rad = s.size.x(), hh = s.size.y();
-      double best = 1e30;
-      int part = -1;
-      double a = dl.x() * dl.x() + dl.z() * dl.z();
-      if (a > 1e-14) {
-        double b = ol.x() * dl.x() + ol.z() * dl.z();
-        double c = ol.x() * ol.x() + ol.z() * ol.z() - rad * rad;
-        double disc = b * b - a * c;
-        if (disc >= 0) {
-          double sq = std::sqrt(disc);
-          for (double tc : {(-b - sq) / a, (-b + sq) / a}) {
-            if (tc > kEps && tc < best && std::abs(ol.y() + tc * dl.y()) <= hh) {
-              best = tc; part = 0;
-              break;
-            }
-          }
-        }
-      }
-      if (std::abs(dl.y()) > 1e-14) {
-        for (double cap : {-hh, hh}) {
-          double tc = (cap - ol.y()) / dl.y();
-          if (tc > kEps && tc < best) {
-            double x = ol.x() + tc * dl.x(), z = ol.z() + tc * dl.z();
-            if (x * x + z * z <= rad * rad) { best = tc; part = cap > 0 ? 2 : 1; }
-          }
-        }
-      }
-      if (part < 0) return false;
-      t = best;
-      if (need_shading) {
-        Eigen::Vector3d q = ol + t * dl;
-        if (part == 0) {
-          nl = Eigen::Vector3d(q.x(), 0, q.z()).normalized();
-          u = std::atan2(q.z(), q.x()) * rad;
-          v = q.y();
-        } else {
-          nl = Eigen::Vector3d(0, part == 2 ? 1 : -1, 0);
-          u = q.x(); v = q.z();
-        }
-      }
-      break;
-    }
-    case ShapeType::kTorus: {
-      double big_r = s.size.x(), small_r = s.size.y();
-      double tc = std::max(b0, kEps);
-      bool found = false;
-      for (int step = 0; step < 160 && tc < b1; ++step) {
-        double dist = TorusSdf(ol + tc * dl, big_r, small_r);
-        if (dist < 1e-5) { found = true; break; }
-        tc += dist;
-      }
-      if (!found) return false;
-      t = tc;
-      if (need_shading) {
-        Eigen::Vector3d q = ol + t * dl;
-        double k = std::hypot(q.x(), q.z());
-        double f = k > 1e-12 ? 1.0 - big_r / k : 0.0;
-        nl = Eigen::Vector3d(q.x() * f, q.y(), q.z() * f).normalized();
-        u = std::atan2(q.z(), q.x()) * big_r;
-        v = std::atan2(q.y(), k - big_r) * small_r * 2.0;
-      }
-      break;
-    }
-  }
+  CylinderPart part = CylinderPart::kSide;
+  if (!LocalDistance(s, ol, dl, b0, b1, &t, &part)) return false;
   if (t >= hit->t || t > t_max) return false;
   hit->t = t;
   if (need_shading) {
-    hit->normal = (r * nl).normalized();
-    hit->u = u;
-    hit->v = v;
+    const LocalShading local = ShadeLocal(s, part, ol + t * dl);
+    hit->normal = (r * local.normal).normalized();
+    hit->u = local.u;
+    hit->v = local.v;
     hit->material = &s.material;
     hit->light = nullptr;
   }

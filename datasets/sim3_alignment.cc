@@ -3,7 +3,7 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
-#include <Eigen/SVD>
+#include <Eigen/Geometry>
 
 #include <cmath>
 
@@ -84,30 +84,24 @@ Sim3 UmeyamaSim3(const std::vector<Eigen::Vector3d>& source,
                  const std::vector<Eigen::Vector3d>& target) {
   WSNERF_USER_CHECK(source.size() == target.size() && source.size() >= 3,
                     "sim3: need >= 3 corresponding points (got ", source.size(), ")");
-  const double n = static_cast<double>(source.size());
-  Eigen::Vector3d ms = Eigen::Vector3d::Zero(), mt = Eigen::Vector3d::Zero();
-  for (size_t i = 0; i < source.size(); ++i) {
-    ms += source[i];
-    mt += target[i];
+  // Eigen::umeyama does not detect the degenerate cases: without spread in the source the scale
+  // divides by zero, without spread in the target it is 0 and the rotation cannot be recovered.
+  WSNERF_USER_CHECK(RmsSpread(source) > 1e-9, "sim3: source points are all identical");
+  WSNERF_USER_CHECK(RmsSpread(target) > 1e-9, "sim3: target points are all identical");
+  const Eigen::Index n = static_cast<Eigen::Index>(source.size());
+  Eigen::Matrix3Xd src(3, n), tgt(3, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    src.col(i) = source[i];
+    tgt.col(i) = target[i];
   }
-  ms /= n;
-  mt /= n;
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  double var_s = 0;
-  for (size_t i = 0; i < source.size(); ++i) {
-    cov += (target[i] - mt) * (source[i] - ms).transpose();
-    var_s += (source[i] - ms).squaredNorm();
-  }
-  cov /= n;
-  var_s /= n;
-  WSNERF_USER_CHECK(var_s > 1e-18, "sim3: source points are all identical");
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d s = Eigen::Matrix3d::Identity();
-  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) s(2, 2) = -1;
+  // The 4x4 similarity [c R, t; 0, 1] (Umeyama 1991, with the reflection fix).
+  const Eigen::Matrix4d m = Eigen::umeyama(src, tgt, /*with_scaling=*/true);
+  const Eigen::Matrix3d scaled_rotation = m.topLeftCorner<3, 3>();
   Sim3 out;
-  out.rotation = svd.matrixU() * s * svd.matrixV().transpose();
-  out.scale = (svd.singularValues().asDiagonal() * s).trace() / var_s;
-  out.translation = mt - out.scale * out.rotation * ms;
+  // ||c R||_F = c sqrt(3) for a rotation R: every column weighs the same.
+  out.scale = scaled_rotation.norm() / std::sqrt(3.0);
+  out.rotation = scaled_rotation / out.scale;
+  out.translation = m.topRightCorner<3, 1>();
   return out;
 }
 

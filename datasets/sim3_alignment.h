@@ -34,7 +34,9 @@ struct Sim3AlignmentOptions {
   void Check() const;
 };
 
-// Closed-form least squares (Umeyama 1991); needs >= 3 non-collinear points.
+// Closed-form least squares (Umeyama 1991, Eigen::umeyama): target ~ scale R source + t.
+// Needs >= 3 non-collinear points; UserError with fewer, or when the source or the target
+// points are all identical.
 Sim3 UmeyamaSim3(const std::vector<Eigen::Vector3d>& source,
                  const std::vector<Eigen::Vector3d>& target);
 

@@ -80,6 +80,29 @@ TEST(Sim3Alignment, HuberFitResistsAnOutlier) {
   EXPECT_LT(ComputePoseErrors(s_in, t_in, robust).ate_rmse, 5e-3);
 }
 
+TEST(Sim3Alignment, UmeyamaNeverReturnsAReflection) {
+  // Mirrored targets: the best proper rotation, det +1, and a positive scale.
+  std::vector<Camera> src = RandomCameras(10, 4);
+  std::vector<Eigen::Vector3d> a, b;
+  for (const Camera& c : src) {
+    a.push_back(c.Center());
+    b.push_back(Eigen::Vector3d(-c.Center().x(), c.Center().y(), c.Center().z()));
+  }
+  Sim3 u = UmeyamaSim3(a, b);
+  EXPECT_NEAR(u.rotation.determinant(), 1.0, 1e-12);
+  EXPECT_LT((u.rotation.transpose() * u.rotation - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+  EXPECT_GT(u.scale, 0.0);
+}
+
+TEST(Sim3Alignment, UmeyamaRejectsDegeneratePoints) {
+  const std::vector<Eigen::Vector3d> same(4, Eigen::Vector3d(1, 2, 3));
+  const std::vector<Eigen::Vector3d> spread = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  EXPECT_THROW(UmeyamaSim3(same, spread), UserError);
+  EXPECT_THROW(UmeyamaSim3(spread, same), UserError);
+  EXPECT_THROW(UmeyamaSim3({spread[0], spread[1]}, {spread[0], spread[1]}), UserError);
+  EXPECT_THROW(UmeyamaSim3(spread, {spread[0], spread[1], spread[2]}), UserError);
+}
+
 TEST(Sim3Alignment, InverseAndErrors) {
   Sim3 s = KnownSim3();
   Eigen::Vector3d x(1, 2, 3);

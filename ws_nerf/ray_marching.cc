@@ -17,12 +17,7 @@ void CheckInputs(const at::Tensor& origins, const at::Tensor& directions,
                "origins must be float32 [R,3]");
   WSNERF_CHECK(directions.sizes() == origins.sizes() && directions.scalar_type() == at::kFloat,
                "directions must be float32 [R,3]");
-  WSNERF_USER_CHECK(options.max_samples >= 1, "max_samples must be >= 1, got ",
-                    options.max_samples);
-  WSNERF_USER_CHECK(std::isfinite(options.near) && std::isfinite(options.far) &&
-                        options.far > options.near,
-                    "ray interval must satisfy near < far, got near=", options.near,
-                    " far=", options.far);
+  options.Check();
   if (jitter.defined()) {
     WSNERF_CHECK(jitter.dim() == 1 && jitter.size(0) == origins.size(0) &&
                      jitter.scalar_type() == at::kFloat,
@@ -67,6 +62,14 @@ struct Marcher {
 };
 
 }  // namespace
+
+void MarchOptions::Check() const {
+  WSNERF_USER_CHECK(std::isfinite(near) && near >= 0, "march: near must be finite and >= 0, got ",
+                    near);
+  WSNERF_USER_CHECK(std::isfinite(far) && far > near,
+                    "march: far must be finite and > near, got far=", far, " near=", near);
+  WSNERF_USER_CHECK(max_samples >= 1, "march: max_samples must be >= 1, got ", max_samples);
+}
 
 PackedSamples MarchRays(const at::Tensor& origins_in, const at::Tensor& directions_in,
                         const MarchOptions& options, const ContractionOptions& contraction,

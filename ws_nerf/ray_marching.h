@@ -24,9 +24,16 @@ struct PackedSamples {
 };
 
 struct MarchOptions {
+  // Start of the marched interval: ray parameter t in units of |direction| (depth for camera
+  // rays with direction z = 1). >= 0: samples behind the origin are never wanted.
   double near = 0;
+  // End of the marched interval, same units as near; > near.
   double far = 1;
+  // Uniform steps over [near, far] (step = (far - near) / max_samples); the most samples a ray
+  // can keep before empty-space skipping. >= 1.
   int max_samples = 64;
+  // UserError naming the field when one is out of range (non-finite near/far included).
+  void Check() const;
 };
 
 // origins, directions: [R,3] float32 (detached). jitter: optional float32 [R] in [0,1)

@@ -3,7 +3,10 @@
 #include <ATen/Parallel.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
+
+#include "core/error.h"
 
 namespace wsnerf {
 namespace {
@@ -100,6 +103,39 @@ TEST(RayMarching, EmptyGridSkipsEverything) {
   PackedSamples s = MarchRays(rays.o, rays.d, mo, c, at::Tensor(), occ, 8);
   EXPECT_EQ(s.NumSamples(), 0);
   EXPECT_EQ(s.ray_offsets.size(0), 11);
+}
+
+// Check() names the offending field; the defaults pass.
+TEST(RayMarching, OptionsCheckRejectsBadIntervalsAndCounts) {
+  EXPECT_NO_THROW(MarchOptions().Check());
+  const auto message = [](const MarchOptions& o) -> std::string {
+    try {
+      o.Check();
+    } catch (const UserError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  MarchOptions o;
+  o.near = -0.1;
+  EXPECT_NE(message(o).find("near must be finite and >= 0"), std::string::npos) << message(o);
+  o = MarchOptions();
+  o.near = std::nan("");
+  EXPECT_NE(message(o).find("near"), std::string::npos);
+  o = MarchOptions();
+  o.near = 2.0;
+  o.far = 2.0;
+  EXPECT_NE(message(o).find("far must be finite and > near"), std::string::npos) << message(o);
+  o = MarchOptions();
+  o.far = INFINITY;
+  EXPECT_NE(message(o).find("far must be finite"), std::string::npos);
+  o = MarchOptions();
+  o.max_samples = 0;
+  EXPECT_NE(message(o).find("max_samples must be >= 1"), std::string::npos) << message(o);
+  // MarchRays checks its options too, before touching the rays.
+  RayBatch rays = ForwardRays(4);
+  EXPECT_THROW(MarchRays(rays.o, rays.d, o, ContractionOptions(), at::Tensor(), at::Tensor(), 1),
+               UserError);
 }
 
 }  // namespace
