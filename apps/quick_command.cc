@@ -31,7 +31,10 @@ namespace {
 
 // The embedded default matrix of the main job: every method on the motion split (Table I and,
 // with the ablations, Table II) and plain NeRF with no-reference metrics on the real-like split
-// (sharp-oracle needs sharp GT, which real-like does not have). Defocus and SB are left out of
+// (sharp-oracle needs sharp GT, which real-like does not have), trained on poses that COLMAP
+// estimates from its blurry views, as the paper's real captures were ("poses": "colmap": run
+// once per scene content, cached under runs/<matrix>/colmap/; a scene whose views do not
+// register fails its job in the tables and the rest of the matrix runs). Defocus and SB are left out of
 // the default only to keep the CPU job short; `--matrix` runs any other selection
 // (configs/matrices/). The methods that need the 2D executors get them from the train-deblur
 // stage (method_options.executors is added per method). Table II's ablation rows cost one
@@ -41,7 +44,7 @@ constexpr const char* kQuickMatrix = R"({
   "preset": "quick",
   "datasets": [
     {"name": "motion",  "root": "data/motion/test"},
-    {"name": "real",    "root": "data/real/test", "methods": ["nerf"]}
+    {"name": "real",    "root": "data/real/test", "methods": ["nerf"], "poses": "colmap"}
   ],
   "methods": ["nerf", "bad-nerf", "deblur-nerf", "sharp-oracle", "deepdeblurrf", "ws-nerf"],
   "seeds": [0]
@@ -173,7 +176,7 @@ int RunQuickCommand(int argc, char** argv) {
     paper = std::string(WSNERF_SOURCE_DIR) + "/configs/paper_tables.json";
 #endif
     const std::string md = WriteTables(CollectResults(runs_dir), (root / "tables").string(),
-                                       ReadPaperTables(paper));
+                                       ReadPaperTables(paper), CollectFailures(runs_dir));
     std::printf("%s\ntables written to %s/ (md, tex, csv, per_scene.md)\n", md.c_str(),
                 (root / "tables").c_str());
     const HtmlReportResult report =

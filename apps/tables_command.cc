@@ -23,9 +23,11 @@ int RunTablesCommand(int argc, char** argv) {
     if (paper.empty()) paper = std::string(WSNERF_SOURCE_DIR) + "/configs/paper_tables.json";
 #endif
     const std::vector<RunRecord> records = CollectResults(runs);
-    const std::string md = WriteTables(records, out, ReadPaperTables(paper));
-    std::printf("%zu runs from %s\n\n%s\nwritten to %s/\n", records.size(), runs.c_str(),
-                md.c_str(), out.c_str());
+    const std::vector<FailedRun> failures = CollectFailures(runs);  // shown as "failed"
+    const std::string md = WriteTables(records, out, ReadPaperTables(paper), failures);
+    std::printf("%zu runs%s from %s\n\n%s\nwritten to %s/\n", records.size(),
+                failures.empty() ? "" : (" and " + std::to_string(failures.size()) + " failed jobs").c_str(),
+                runs.c_str(), md.c_str(), out.c_str());
     return kExitOk;
   });
 }

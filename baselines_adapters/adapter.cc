@@ -20,6 +20,7 @@
 #include "core/error.h"
 #include "core/image_io.h"
 #include "core/sha256.h"
+#include "datasets/colmap_scene.h"
 #include "datasets/scene_io.h"
 #include "metrics/protocol.h"
 
@@ -566,6 +567,7 @@ Json AdapterImport(const AdapterJob& job) {
         {"eval_seconds", eval_seconds},
         {"peak_memory_bytes", run.value("peak_child_memory_bytes", int64_t{0})}}},
       {"environment", environment},
+      {"poses", ReadPosesRecord(r.config["scene_dir"].get<std::string>())},  // as `wsnerf train`
       {"sha256", {{"renders", render_sha}, {"gt", gt_sha}}},
       {"renders_dir", "renders/test"},
       {"external",

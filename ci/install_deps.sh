@@ -23,6 +23,7 @@ PACKAGES=(
   libplplot-dev               # telemetry plots (`wsnerf plot`): PLplot, a plotting library
   plplot-driver-cairo         # PLplot's pngcairo driver (antialiased PNG), loaded at run time
   chromium                    # headless browser: the e2e test opens the HTML report (`wsnerf report`)
+  slurm-wlm munge             # a real single-node Slurm for the e2e test of `bench --slurm` (label slurm)
 )
 
 missing=()

@@ -2,7 +2,7 @@
 # RSBlur realism synthesis), COLMAP pose preprocessing and Sim(3) alignment.
 wsnerf_library(wsnerf_datasets
   SOURCES
-    blur_synthesis.cc colmap_model.cc colmap_runner.cc generator.cc procedural_scene.cc
+    blur_synthesis.cc colmap_model.cc colmap_runner.cc colmap_scene.cc generator.cc procedural_scene.cc
     ray_tracer.cc realism.cc scene_io.cc sim3_alignment.cc
   DEPS
     wsnerf_core Ceres::ceres
@@ -12,7 +12,7 @@ wsnerf_library(wsnerf_datasets
 wsnerf_test(wsnerf_datasets_test
   SOURCES
     blur_synthesis_test.cc colmap_model_test.cc generator_test.cc ray_tracer_test.cc
-    realism_test.cc scene_io_test.cc sim3_alignment_test.cc
+    colmap_scene_test.cc realism_test.cc scene_io_test.cc sim3_alignment_test.cc
   DEPS wsnerf_datasets
   LABELS unit)
 

@@ -191,10 +191,16 @@ ColmapRunResult RunColmap(const std::string& dir, const ColmapRunOptions& option
   if (options.num_threads > 0) match += " --" + names.matching_num_threads + " " + std::to_string(options.num_threads);
   LogInfo("colmap: exhaustive_matcher");
   run("exhaustive_matcher", match);
-  // Mapper settings of LLFF's imgs2poses (used by DeepDeblurRF).
+  // Mapper settings of LLFF's imgs2poses (used by DeepDeblurRF), except multiple_models 1: a
+  // model that stays below COLMAP's min_model_size (min(10, 0.8 N) views) is then dropped and
+  // the mapper starts again from another initial pair, where with 0 it stops. The seed does not
+  // change the pair it starts from, and on the noisy real-like split (quick preset) the first pair
+  // left a model of 2-4 of 29 views in 6 of 7 runs, three seeds alike; with 1, all 5 runs tried
+  // registered the 29 in one mapper run. When the first model is kept, both settings give the
+  // same one; of several, the largest is read.
   const std::string mapper = "--database_path " + db + " --image_path " + images +
                              " --Mapper.min_num_matches 16 --Mapper.tri_min_angle 1.5"
-                             " --Mapper.init_min_tri_angle 4 --Mapper.multiple_models 0" +
+                             " --Mapper.init_min_tri_angle 4 --Mapper.multiple_models 1" +
                              (options.num_threads > 0 ? " --Mapper.num_threads " + std::to_string(options.num_threads)
                                                       : std::string());
   size_t best_count = 0;
@@ -216,6 +222,12 @@ ColmapRunResult RunColmap(const std::string& dir, const ColmapRunOptions& option
       best_count = count;
       result.sparse_dir = largest;
     }
+  }
+  result.log_path = log;
+  if (result.sparse_dir.empty() && !options.throw_without_model) {
+    result.failed = result.image_names;
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return result;
   }
   WSNERF_USER_CHECK(!result.sparse_dir.empty(), "colmap: the mapper produced no model for ", dir,
                     " in ", options.mapper_attempts, " attempts (too few matches?); see ", log);

@@ -43,7 +43,9 @@ struct ColmapRunOptions {
   int max_image_size = 0;             // 0 = colmap default
   // COLMAP's multi-threaded mapper is not deterministic: the same images sometimes give a model
   // of 3 views instead of 34 (seen in CI). While views stay unregistered the mapper runs again
-  // with the next --random_seed, up to this many times, and the largest model is kept.
+  // with the next --random_seed, up to this many times, and the largest model is kept. (It runs
+  // with --Mapper.multiple_models 1, so that a model that stays small is dropped and the mapper
+  // starts again from another initial pair: see colmap_runner.cc.)
   int mapper_attempts = 3;
   std::string workspace;              // default DIR/colmap_work
   // Where sparse/0, poses_bounds.npy and transforms.json go. Empty: the scene folder when it has
@@ -52,6 +54,9 @@ struct ColmapRunOptions {
   std::string output_dir;
   bool write_outputs = true;
   bool quiet = true;                  // colmap's own output goes to workspace/colmap_log.txt
+  // When the mapper makes no model at all (too few matches): true = UserError; false = a result
+  // whose every image is in `failed` (no outputs written), as for views that do not register.
+  bool throw_without_model = true;
   void Check() const;
 };
 
@@ -66,6 +71,7 @@ struct ColmapRunResult {
   std::string output_dir;                    // where the outputs went (empty: not written)
   bool wrote_pose_files = false;             // poses_bounds/transforms need every view registered
   double seconds = 0;
+  std::string log_path;                      // colmap's output (workspace/colmap_log.txt)
 };
 // dir is a BlurRF or LLFF scene folder. UserError if colmap is missing or no model results.
 ColmapRunResult RunColmap(const std::string& dir, const ColmapRunOptions& options);

@@ -12,6 +12,7 @@
 #include "core/logging.h"
 #include "core/sha256.h"
 #include "core/weights.h"
+#include "datasets/colmap_scene.h"
 #include "datasets/scene_io.h"
 #include "methods/method_registry.h"
 #include "methods/presets.h"
@@ -88,6 +89,14 @@ Json ResolveRunConfig(const RunRequest& request) {
                  {"protocol", request.protocol},
                  {"trainer", trainer},
                  {"method_options", method_options}};
+  // A scene whose poses COLMAP estimated (datasets/colmap_scene.h): which estimate, so that a
+  // folder made again (new poses, same path) trains again. Given poses add nothing.
+  const Json poses = ReadPosesRecord(scene_path.string());
+  if (poses.value("source", std::string()) == "colmap") {
+    config["poses"] = {{"source", "colmap"},
+                       {"cache", poses.value("cache", std::string())},
+                       {"record_sha256", Sha256File((scene_path / kPosesRecordFile).string())}};
+  }
   for (const std::string& assignment : request.overrides) {
     const std::string key = assignment.substr(0, assignment.find('='));
     const std::string top = key.substr(0, key.find('.'));
@@ -294,6 +303,9 @@ RunOutcome RunMethod(const RunRequest& request) {
         {"eval_seconds", eval_seconds},
         {"peak_memory_bytes", PeakMemoryBytes()}}},
       {"environment", environment},
+      // Where the cameras came from: {"source": "given"}, or the estimated-pose folder's record
+      // (datasets/colmap_scene.h: "colmap", views registered, ATE, cache key).
+      {"poses", ReadPosesRecord(config.at("scene_dir").get<std::string>())},
       {"sha256", {{"renders", render_sha}, {"gt", gt_sha}}},
       {"renders_dir", "renders/test"}};
   WriteJsonFile(outcome.results_path, results);  // last, atomically

@@ -73,5 +73,49 @@ if(TARGET wsnerf_reports_e2e_test)
   add_dependencies(wsnerf_reports_e2e_test wsnerf)
 endif()
 
+# kill_resume_e2e_test: `wsnerf bench` killed with SIGKILL in the middle of a job (the runner
+# alone, whose job must die with it, then its process group) and rerun: nothing finished is
+# redone, truncated results.json files are not done, the job resumes bit-identically (~1 min on
+# 2 cores).
+wsnerf_test(wsnerf_kill_resume_e2e_test
+  SOURCES kill_resume_e2e_test.cc
+  DEPS wsnerf_core
+  LABELS e2e
+  TIMEOUT 600)
+if(TARGET wsnerf_kill_resume_e2e_test)
+  target_compile_definitions(wsnerf_kill_resume_e2e_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
+  add_dependencies(wsnerf_kill_resume_e2e_test wsnerf)
+endif()
+
+# slurm_e2e_test: a real single-node Slurm (its own munged, slurmctld and slurmd in a temporary
+# folder, free ports) runs `bench --slurm`'s array and afterok tables job; the tables must equal
+# a local run's (~1-1.5 min on 2 cores). Skipped with a message unless root with slurm-wlm and
+# munge installed. Label `slurm` (one label: wsnerf_test passes LABELS on as one property value,
+# and a second label would shift the properties after it): CI runs it (every label but `slow`);
+# `ctest -LE slurm` leaves it out, `ctest -L slurm` runs it alone.
+wsnerf_test(wsnerf_slurm_e2e_test
+  SOURCES slurm_e2e_test.cc
+  DEPS wsnerf_core
+  LABELS slurm
+  TIMEOUT 600)
+if(TARGET wsnerf_slurm_e2e_test)
+  target_compile_definitions(wsnerf_slurm_e2e_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
+  add_dependencies(wsnerf_slurm_e2e_test wsnerf)
+endif()
+
 # libFuzzer target for matrix files (-DWSNERF_FUZZ=ON with clang; ci/fuzz.sh).
 wsnerf_fuzz(matrix_fuzz SOURCES matrix_fuzz.cc DEPS wsnerf_reports)
+
+# colmap_matrix_e2e_test: a matrix with "poses": "colmap" on two tiny scenes, one with views
+# that cannot register (the real colmap program; skipped with a message where it is missing):
+# COLMAP once per scene content, the job on estimated poses, the failed job in the tables
+# (~60 s on 2 cores).
+wsnerf_test(wsnerf_colmap_matrix_e2e_test
+  SOURCES colmap_matrix_e2e_test.cc
+  DEPS wsnerf_core
+  LABELS e2e
+  TIMEOUT 600)
+if(TARGET wsnerf_colmap_matrix_e2e_test)
+  target_compile_definitions(wsnerf_colmap_matrix_e2e_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
+  add_dependencies(wsnerf_colmap_matrix_e2e_test wsnerf)
+endif()

@@ -76,6 +76,8 @@ std::string TableHeader(const TableSpec& spec, const std::string& first) {
 
 std::string CellHtml(const Cell& cell, const std::string& metric, bool best) {
   if (cell.absent) return "<td class=\"absent\" title=\"the metric's weights were not available\">absent</td>";
+  if (cell.Empty() && cell.failed > 0)
+    return "<td class=\"missing failed\" title=\"the job(s) failed: see the notes\">failed</td>";
   if (cell.Empty()) return "<td class=\"missing\" title=\"no run\">-</td>";
   const int d = Decimals(metric);
   std::string text = fmt::format("{:.{}f}", cell.mean, d);
@@ -687,11 +689,15 @@ const std::string& ChartJsSource() {
 const char* ChartJsVersion() { return "4.6.3"; }
 
 std::string BuildHtmlReport(const std::vector<RunRecord>& records, const std::optional<Json>& paper,
-                            const HtmlReportOptions& options, std::vector<std::string>* warnings) {
+                            const HtmlReportOptions& options, std::vector<std::string>* warnings,
+                            const std::vector<FailedRun>& failures) {
   options.Check();
   std::vector<std::string> notes;
-  const Table table1 = BuildTable(TableOneSpec(), records);
-  const Table table2 = BuildTable(TableTwoSpec(), records);
+  for (const FailedRun& f : failures)
+    notes.push_back(fmt::format("failed job {}/{} {} seed {} ({}): {}", f.dataset, f.scene, f.method,
+                                f.seed, f.stage, f.error));
+  const Table table1 = BuildTable(TableOneSpec(), records, failures);
+  const Table table2 = BuildTable(TableTwoSpec(), records, failures);
 
   // Chart data.
   Json data = {{"bars", Json::array()}, {"curves", Json::array()}, {"controller", Json::array()}};
@@ -884,7 +890,8 @@ HtmlReportResult WriteHtmlReport(const std::string& runs_dir, const std::string&
   if (options.runs_label.empty()) options.runs_label = fs::absolute(runs_dir).lexically_normal().string();
   const std::vector<RunRecord> records = CollectResults(runs_dir);
   HtmlReportResult result;
-  const std::string html = BuildHtmlReport(records, paper, options, &result.warnings);
+  const std::string html =
+      BuildHtmlReport(records, paper, options, &result.warnings, CollectFailures(runs_dir));
   CreateDirectories(out_dir);
   result.path = (fs::path(out_dir) / "report.html").string();
   WriteFileAtomic(result.path, html);

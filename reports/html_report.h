@@ -51,9 +51,11 @@ const char* ChartJsVersion();
 // results.json) give telemetry.jsonl and renders; results.json's scene_dir gives ground truth
 // and blurry inputs. `paper` is reference/paper_tables.json (nullopt: no paper tables). Missing
 // or unreadable telemetry, renders or scenes are named in the page's notes, never fatal.
-// `warnings` (may be null) receives the same notes.
+// `warnings` (may be null) receives the same notes. Failed jobs (CollectFailures) show as
+// "failed" cells and are named with their errors in the notes.
 std::string BuildHtmlReport(const std::vector<RunRecord>& records, const std::optional<Json>& paper,
-                            const HtmlReportOptions& options, std::vector<std::string>* warnings);
+                            const HtmlReportOptions& options, std::vector<std::string>* warnings,
+                            const std::vector<FailedRun>& failures = {});
 
 struct HtmlReportResult {
   std::string path;   // report.html
@@ -62,7 +64,7 @@ struct HtmlReportResult {
   std::vector<std::string> warnings;
 };
 
-// CollectResults(runs_dir) -> out_dir/report.html, written atomically.
+// CollectResults(runs_dir) and CollectFailures(runs_dir) -> out_dir/report.html, written atomically.
 HtmlReportResult WriteHtmlReport(const std::string& runs_dir, const std::string& out_dir,
                                  const std::optional<Json>& paper, HtmlReportOptions options);
 

@@ -40,6 +40,10 @@ void MatrixSpec::Check() const {
   WSNERF_USER_CHECK(!seeds.empty(), "matrix '", name, "': no seeds");
   TrainPreset(preset);  // throws for an unknown preset
   for (const std::string& method : methods) CheckMethodName(method);
+  for (const MatrixDataset& d : datasets) {
+    WSNERF_USER_CHECK(IsPosesSource(d.poses), "matrix '", name, "': dataset '", d.name,
+                      "': poses must be \"given\" or \"colmap\" (got '", d.poses, "')");
+  }
   for (const auto& [method, list] : method_overrides) {
     (void)list;
     WSNERF_USER_CHECK(std::find(methods.begin(), methods.end(), method) != methods.end(),
@@ -85,7 +89,11 @@ MatrixSpec ParseMatrix(const Json& json, const std::string& source, const std::s
     d.Require("root", &dataset.root);
     d.Read("scenes", &dataset.scenes);
     d.Read("methods", &dataset.methods);
+    d.Read("poses", &dataset.poses);
     d.Finish();
+    WSNERF_USER_CHECK(IsPosesSource(dataset.poses), source, ".datasets[", i,
+                      "].poses: must be \"given\" (the scene's pose files) or \"colmap\" "
+                      "(estimated from the images), got '", dataset.poses, "'");
     for (const std::string& method : dataset.methods) CheckMethodName(method);
     if (!fs::path(dataset.root).is_absolute() && !base_dir.empty())
       dataset.root = (fs::path(base_dir) / dataset.root).lexically_normal().string();
@@ -141,6 +149,7 @@ Json MatrixToJson(const MatrixSpec& spec) {
     Json dataset = {{"name", d.name}, {"root", d.root}};
     if (!d.scenes.empty()) dataset["scenes"] = d.scenes;
     if (!d.methods.empty()) dataset["methods"] = d.methods;
+    if (d.poses != "given") dataset["poses"] = d.poses;
     j["datasets"].push_back(dataset);
   }
   if (!spec.method_overrides.empty()) {
@@ -186,6 +195,7 @@ std::vector<Job> ResolveJobs(const MatrixSpec& spec, const std::string& runs_roo
           job.method = method;
           job.seed = seed;
           job.scene_dir = scene_dir.string();
+          job.poses = dataset.poses;
           // Method names may contain '/' (ablations such as ws-nerf/no-mamba): keep one level.
           std::string method_dir = method;
           std::replace(method_dir.begin(), method_dir.end(), '/', '+');

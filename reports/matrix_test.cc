@@ -9,6 +9,7 @@
 
 #include "core/atomic_file.h"
 #include "core/testing.h"
+#include "reports/result_store.h"
 #include "reports/runner.h"
 
 namespace wsnerf {
@@ -189,6 +190,99 @@ TEST_F(MatrixTest, MatrixJsonRoundTrips) {
   EXPECT_EQ(MatrixToJson(back), MatrixToJson(spec));
   EXPECT_EQ(back.datasets[0].root, dir_ + "/data/motion");  // absolute roots stay
   EXPECT_EQ(back.method_overrides.at("bad-nerf"), (std::vector<std::string>{"iterations=7"}));
+}
+
+// "poses": "given" (default) | "colmap": validated with the file and key named, kept by
+// MatrixToJson (written only when not the default) and FreezeMatrix, carried by every job.
+TEST_F(MatrixTest, DatasetPosesAreParsedValidatedRoundTrippedAndFrozen) {
+  Json j = Valid();
+  j["datasets"].push_back({{"name", "real"}, {"root", "data/motion"}, {"poses", "colmap"}});
+  const MatrixSpec spec = ParseMatrix(j, "m.json", dir_);
+  ASSERT_EQ(spec.datasets.size(), 2u);
+  EXPECT_EQ(spec.datasets[0].poses, "given");
+  EXPECT_EQ(spec.datasets[1].poses, "colmap");
+  const Json written = MatrixToJson(spec);
+  EXPECT_FALSE(written["datasets"][0].contains("poses"));
+  EXPECT_EQ(written["datasets"][1]["poses"], "colmap");
+  const MatrixSpec back = ParseMatrix(written, "back.json", "/elsewhere");
+  EXPECT_EQ(back.datasets[1].poses, "colmap");
+  EXPECT_EQ(MatrixToJson(back), written);
+  const MatrixSpec frozen = FreezeMatrix(spec);
+  EXPECT_EQ(frozen.datasets[0].poses, "given");
+  EXPECT_EQ(frozen.datasets[1].poses, "colmap");
+  EXPECT_EQ(ParseMatrix(MatrixToJson(frozen), "frozen.json", "").datasets[1].poses, "colmap");
+  const std::vector<Job> jobs = ResolveJobs(spec, dir_ + "/runs");
+  ASSERT_EQ(jobs.size(), 16u);
+  EXPECT_EQ(jobs[0].poses, "given");
+  EXPECT_EQ(jobs[8].dataset, "real");
+  EXPECT_EQ(jobs[8].poses, "colmap");
+  EXPECT_EQ(jobs[8].scene_dir, dir_ + "/data/motion/scene000");  // the runner swaps it in
+
+  Json bad = Valid();
+  bad["datasets"][0]["poses"] = "colmap-ish";
+  EXPECT_NE(ErrorOf(bad).find("m.json.datasets[0].poses: must be \"given\""), std::string::npos)
+      << ErrorOf(bad);
+  EXPECT_NE(ErrorOf(bad).find("'colmap-ish'"), std::string::npos);
+  bad["datasets"][0]["poses"] = true;
+  EXPECT_NE(ErrorOf(bad).find("poses"), std::string::npos) << ErrorOf(bad);
+  bad["datasets"][0].erase("poses");
+  bad["datasets"][0]["pose"] = "colmap";  // a typo is an unknown key, not a silent default
+  EXPECT_NE(ErrorOf(bad).find("unknown key(s) 'pose'"), std::string::npos) << ErrorOf(bad);
+  MatrixSpec in_memory = spec;
+  in_memory.datasets[1].poses = "estimated";
+  try {
+    in_memory.Check();
+    ADD_FAILURE() << "Check() accepted poses 'estimated'";
+  } catch (const UserError& e) {
+    EXPECT_NE(std::string(e.what()).find("dataset 'real': poses must be"), std::string::npos) << e.what();
+  }
+}
+
+// A dry run of a "poses": "colmap" dataset looks the cache up and runs nothing; scene folders
+// that cannot be read (here: empty) fail their jobs with the reason, and nothing is written.
+TEST_F(MatrixTest, DryRunOfColmapPosesRunsNothingAndNamesUnreadableScenes) {
+  Json j = Valid();
+  j["datasets"][0]["poses"] = "colmap";
+  const MatrixSpec spec = ParseMatrix(j, "m.json", dir_);
+  RunnerOptions options;
+  options.runs_root = dir_ + "/runs";
+  options.dry_run = true;
+  const std::vector<JobStatus> plan = RunMatrix(spec, options);
+  ASSERT_EQ(plan.size(), 8u);
+  for (const JobStatus& s : plan) {
+    EXPECT_EQ(s.state, "failed");
+    EXPECT_NE(s.message.find("colmap: the scene cannot be read"), std::string::npos) << s.message;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/runs"));
+}
+
+// A job whose process fails leaves failed.json with the last line of its log, for the tables;
+// the job attempted again loses it.
+TEST_F(MatrixTest, FailedJobsLeaveFailedJsonUntilTheyRunAgain) {
+  Json j = Valid();
+  j["seeds"] = {0};
+  j["datasets"][0]["scenes"] = {"scene000"};
+  const MatrixSpec spec = ParseMatrix(j, "m.json", dir_);
+  WriteFileAtomic(dir_ + "/fail.sh", "#!/bin/sh\necho 'error: the trainer broke' >&2\nexit 3\n");
+  WriteFileAtomic(dir_ + "/ok.sh", "#!/bin/sh\nexit 0\n");
+  for (const char* f : {"/fail.sh", "/ok.sh"})
+    std::filesystem::permissions(dir_ + f, std::filesystem::perms::owner_all);
+  RunnerOptions options;
+  options.runs_root = dir_ + "/runs";
+  options.executable = dir_ + "/fail.sh";
+  options.progress_interval_s = 1e9;
+  std::vector<JobStatus> statuses = RunMatrix(spec, options);
+  ASSERT_EQ(statuses.size(), 2u);
+  EXPECT_EQ(statuses[0].state, "failed");
+  std::vector<FailedRun> failures = CollectFailures(dir_ + "/runs/m");
+  ASSERT_EQ(failures.size(), 2u);
+  EXPECT_EQ(failures[0].stage, "train");
+  EXPECT_EQ(failures[0].method, "bad-nerf");
+  EXPECT_EQ(failures[0].error.rfind("error: the trainer broke (exit code 3; see ", 0), 0u) << failures[0].error;
+  options.executable = dir_ + "/ok.sh";  // exits 0 (and writes nothing: the job stays to do)
+  statuses = RunMatrix(spec, options);
+  EXPECT_EQ(statuses[0].state, "ran");
+  EXPECT_TRUE(CollectFailures(dir_ + "/runs/m").empty());
 }
 
 #ifdef WSNERF_HAVE_ADAPTERS

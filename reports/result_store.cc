@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "core/atomic_file.h"
 #include "methods/run_method.h"
 
 namespace wsnerf {
@@ -41,7 +42,10 @@ RunRecord ParseRunRecord(const Json& results, const std::string& path) {
   return record;
 }
 
-std::vector<RunRecord> CollectResults(const std::string& root) {
+namespace {
+
+// Files named `name` below root, sorted; superseded/ folders are not entered.
+std::vector<std::string> FindRunFiles(const std::string& root, const char* name) {
   std::error_code ec;
   WSNERF_FILE_CHECK(fs::is_directory(root, ec), root, "not a folder of runs");
   std::vector<std::string> paths;
@@ -53,13 +57,61 @@ std::vector<RunRecord> CollectResults(const std::string& root) {
       it.disable_recursion_pending();
       continue;
     }
-    if (it->is_regular_file() && it->path().filename() == "results.json")
-      paths.push_back(it->path().string());
+    if (it->is_regular_file() && it->path().filename() == name) paths.push_back(it->path().string());
   }
   std::sort(paths.begin(), paths.end());
+  return paths;
+}
+
+}  // namespace
+
+std::vector<RunRecord> CollectResults(const std::string& root) {
   std::vector<RunRecord> records;
-  for (const std::string& path : paths) records.push_back(ParseRunRecord(ReadJsonFile(path), path));
+  for (const std::string& path : FindRunFiles(root, "results.json")) {
+    std::error_code ec;
+    if (fs::exists(fs::path(path).parent_path() / kFailedRunFile, ec)) continue;  // see the header
+    records.push_back(ParseRunRecord(ReadJsonFile(path), path));
+  }
   return records;
+}
+
+Json FailedRun::ToJson() const {
+  return {{"method", method}, {"dataset", dataset}, {"scene", scene}, {"seed", seed},
+          {"stage", stage},   {"error", error}};
+}
+
+void WriteFailedRun(const std::string& run_dir, const FailedRun& failure) {
+  CreateDirectories(run_dir);
+  WriteJsonFile((fs::path(run_dir) / kFailedRunFile).string(), failure.ToJson());
+}
+
+void ClearFailedRun(const std::string& run_dir) {
+  std::error_code ec;
+  fs::remove(fs::path(run_dir) / kFailedRunFile, ec);
+}
+
+std::vector<FailedRun> CollectFailures(const std::string& root) {
+  std::vector<FailedRun> failures;
+  for (const std::string& path : FindRunFiles(root, kFailedRunFile)) {
+    const Json j = ReadJsonFile(path);
+    WSNERF_FILE_CHECK(j.is_object(), path, "failed.json is not a JSON object");
+    for (const char* key : {"method", "dataset", "scene", "stage", "error"}) {
+      WSNERF_FILE_CHECK(j.contains(key) && j[key].is_string(), path, "field '", key,
+                        "' is missing or not a string");
+    }
+    WSNERF_FILE_CHECK(j.contains("seed") && j["seed"].is_number_unsigned(), path,
+                      "field 'seed' is missing or not a non-negative integer");
+    FailedRun f;
+    f.path = path;
+    f.method = j["method"];
+    f.dataset = j["dataset"];
+    f.scene = j["scene"];
+    f.seed = j["seed"];
+    f.stage = j["stage"];
+    f.error = j["error"];
+    failures.push_back(f);
+  }
+  return failures;
 }
 
 }  // namespace wsnerf

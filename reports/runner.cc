@@ -1,7 +1,8 @@
 #include "reports/runner.h"
 
 #include <fcntl.h>
-#include <spawn.h>
+#include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -18,13 +19,13 @@
 #include "core/atomic_file.h"
 #include "core/progress.h"
 #include "core/weights.h"
+#include "datasets/colmap_scene.h"
 #include "methods/run_method.h"
 #include "reports/matrix_progress.h"
+#include "reports/result_store.h"
 #ifdef WSNERF_HAVE_ADAPTERS
 #include "baselines_adapters/adapter.h"
 #endif
-
-extern char** environ;
 
 namespace wsnerf {
 namespace fs = std::filesystem;
@@ -142,21 +143,48 @@ std::vector<std::string> JobArguments(const MatrixSpec& spec, const Job& job,
   return TrainArguments(spec, job, options, threads);
 }
 
-// Starts `args` with stdout and stderr appended to log_path; returns the child's pid.
+// Starts `args` with stdout and stderr appended to log_path; returns the child's pid. The child
+// gets SIGTERM when the runner dies (PR_SET_PDEATHSIG): a runner killed alone (`kill PID`, the
+// OOM killer) leaves no job training on unseen, which its rerun would start a second time in
+// the same run directory. posix_spawn cannot set that: fork + exec, an exec error comes back
+// through a close-on-exec pipe.
 pid_t Spawn(const std::vector<std::string>& args, const std::string& log_path) {
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND,
-                                   0644);
-  posix_spawn_file_actions_adddup2(&actions, 1, 2);
-  posix_spawn_file_actions_addclose(&actions, 0);
   std::vector<char*> argv;
   for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, args[0].c_str(), &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  WSNERF_USER_CHECK(rc == 0, "cannot start ", args[0], ": ", std::strerror(rc));
+  int report[2];
+  WSNERF_USER_CHECK(pipe2(report, O_CLOEXEC) == 0, "cannot start ", args[0], ": ", std::strerror(errno));
+  const pid_t parent = getpid();
+  const pid_t pid = fork();
+  if (pid == 0) {  // async-signal-safe calls only until exec
+    int error = 0;
+    const int fd = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    if (prctl(PR_SET_PDEATHSIG, SIGTERM) != 0 || getppid() != parent) _exit(127);
+    if (fd < 0 || dup2(fd, 1) < 0 || dup2(fd, 2) < 0) {
+      error = errno;
+    } else {
+      if (fd > 2) close(fd);
+      close(0);
+      execv(argv[0], argv.data());
+      error = errno;
+    }
+    (void)!write(report[1], &error, sizeof(error));
+    _exit(127);
+  }
+  const int fork_error = errno;
+  close(report[1]);
+  int error = 0;
+  ssize_t n = 0;
+  if (pid > 0) {
+    do n = read(report[0], &error, sizeof(error));
+    while (n < 0 && errno == EINTR);
+  }
+  close(report[0]);
+  WSNERF_USER_CHECK(pid > 0, "cannot start ", args[0], ": ", std::strerror(fork_error));
+  if (n == static_cast<ssize_t>(sizeof(error))) {
+    waitpid(pid, nullptr, 0);
+    throw UserError("cannot start " + args[0] + ": " + std::strerror(error));
+  }
   return pid;
 }
 
@@ -170,6 +198,114 @@ std::string ShellQuote(const std::string& s) {
   std::string out = "'";
   for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
   return out + "'";
+}
+
+// The last non-empty line of a job's log (its error, when it failed), at most 300 characters.
+std::string LastLogLine(const std::string& path) {
+  std::string text;
+  try {
+    text = ReadFileToString(path);
+  } catch (const std::exception&) {
+    return "";
+  }
+  const size_t end = text.find_last_not_of(" \t\r\n");
+  if (end == std::string::npos) return "";
+  const size_t newline = text.find_last_of('\n', end);
+  const size_t begin = newline == std::string::npos ? 0 : newline + 1;
+  std::string line = text.substr(begin, end - begin + 1);
+  if (line.size() > 300) line = line.substr(0, 297) + "...";
+  return line;
+}
+
+FailedRun FailureOf(const Job& job, const std::string& stage, const std::string& error) {
+  FailedRun f;
+  f.method = job.method;
+  f.dataset = job.dataset;
+  f.scene = job.scene;
+  f.seed = job.seed;
+  f.stage = stage;
+  f.error = error;
+  return f;
+}
+
+// The pose stage (datasets/colmap_scene.h): for every scene of a "poses": "colmap" dataset that
+// a job to consider needs, the estimated-pose folder under
+// <runs_root>/<matrix>/colmap/<dataset>/, made once per scene content. Jobs whose scene has one
+// train on it (job.scene_dir); the others get their error in pose_errors (same index). With
+// dry_run nothing is made: a scene without a folder yet keeps its source folder (the plan shows
+// "colmap first"). With only_job (a Slurm array task) only that job's scene is made; the other
+// jobs' scenes are only looked up, quietly, so that the plan counts what is done.
+void PreparePoses(const MatrixSpec& spec, const RunnerOptions& options, std::vector<Job>* jobs,
+                  std::vector<std::string>* pose_errors, std::vector<bool>* colmap_first) {
+  pose_errors->assign(jobs->size(), "");
+  colmap_first->assign(jobs->size(), false);
+  std::map<std::pair<std::string, std::string>, ColmapSceneOutcome> outcomes, looked_up;
+  for (size_t i = 0; i < jobs->size(); ++i) {
+    Job& job = (*jobs)[i];
+    if (job.poses != "colmap") continue;
+    const bool mine = options.only_job < 0 || options.only_job == static_cast<int>(i);
+    const auto key = std::make_pair(job.dataset, job.scene_dir);
+    auto it = outcomes.find(key);
+    if (it == outcomes.end() && !mine) {
+      // Not this task's job: a quiet lookup, remembered apart (this task's own job, if it
+      // shares the scene, still prepares and prints it).
+      auto seen = looked_up.find(key);
+      if (seen == looked_up.end()) {
+        ColmapSceneOptions o;
+        o.lookup_only = true;
+        const std::string cache_root =
+            (fs::path(options.runs_root) / spec.name / "colmap" / job.dataset).string();
+        seen = looked_up.emplace(key, PrepareColmapScene(job.scene_dir, cache_root, o)).first;
+      }
+      const ColmapSceneOutcome& outcome = seen->second;
+      if (outcome.Ok()) job.scene_dir = outcome.scene_dir;
+      else if (outcome.state == "missing") (*colmap_first)[i] = true;
+      else (*pose_errors)[i] = outcome.error;
+      continue;
+    }
+    if (it == outcomes.end()) {
+      ColmapSceneOptions o;
+      o.lookup_only = true;
+      o.colmap.num_threads = options.threads_per_job > 0 ? options.threads_per_job : -1;
+      const std::string cache_root =
+          (fs::path(options.runs_root) / spec.name / "colmap" / job.dataset).string();
+      const std::string what = job.dataset + "/" + job.scene;
+      ColmapSceneOutcome outcome = PrepareColmapScene(job.scene_dir, cache_root, o);
+      if (outcome.state == "missing" && !options.dry_run) {
+        std::printf("colmap %s: poses from the images (once per scene content, into %s)\n",
+                    what.c_str(), outcome.cache_dir.c_str());
+        std::fflush(stdout);
+        o.lookup_only = false;
+        outcome = PrepareColmapScene(job.scene_dir, cache_root, o);
+      }
+      if (outcome.Ok()) {
+        const Json& r = outcome.record;
+        std::string ate;
+        if (r.contains("ate") && r["ate"].is_number())
+          ate = fmt::format("; ATE {:.4g} (Sim(3)-aligned to the given poses)", r["ate"].get<double>());
+        std::printf("colmap %s: %s, %d of %d views registered%s -> %s\n", what.c_str(),
+                    outcome.state == "cached"
+                        ? "cached"
+                        : fmt::format("made in {}", FormatDuration(outcome.seconds)).c_str(),
+                    r.value("registered", 0), r.value("images", 0), ate.c_str(),
+                    outcome.scene_dir.c_str());
+      } else if (outcome.state == "missing") {
+        std::printf("colmap %s: not estimated yet (runs before its jobs)\n", what.c_str());
+      } else {
+        std::printf("FAILED colmap %s: %s\n", what.c_str(), outcome.error.c_str());
+      }
+      std::fflush(stdout);
+      it = outcomes.emplace(key, outcome).first;
+    }
+    const ColmapSceneOutcome& outcome = it->second;
+    if (outcome.Ok()) {
+      job.scene_dir = outcome.scene_dir;
+    } else if (outcome.state == "missing") {
+      (*colmap_first)[i] = true;
+    } else {
+      (*pose_errors)[i] = outcome.error;
+    }
+  }
 }
 
 }  // namespace
@@ -189,31 +325,50 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
   RunnerOptions options = options_in;
   options.Check();
   if (options.executable.empty()) options.executable = SelfExecutable();
-  const std::vector<Job> jobs = ResolveJobs(spec, options.runs_root);
+  std::vector<Job> jobs = ResolveJobs(spec, options.runs_root);
   WSNERF_USER_CHECK(options.only_job < static_cast<int>(jobs.size()), "--only-job ",
                     options.only_job, " is out of range (the matrix has ", jobs.size(), " jobs)");
+  // Estimated poses first: the jobs of a "poses": "colmap" dataset train on them, and a scene
+  // whose views do not register fails its jobs (failed.json, shown by the tables), not the run.
+  std::vector<std::string> pose_errors;
+  std::vector<bool> colmap_first;
+  PreparePoses(spec, options, &jobs, &pose_errors, &colmap_first);
   std::vector<JobStatus> statuses;
   std::deque<size_t> todo;
   std::vector<MatrixProgress::JobInfo> to_run;  // in todo's order
+  size_t pose_failed = 0, colmap_planned = 0;
   for (size_t i = 0; i < jobs.size(); ++i) {
     JobStatus status{jobs[i], "planned", "", 0};
+    const bool mine = options.only_job < 0 || options.only_job == static_cast<int>(i);
     int64_t total = 0;
-    if (JobIsDone(spec, jobs[i], options, &total)) {
+    if (!pose_errors[i].empty()) {
+      status.state = "failed";
+      status.message = pose_errors[i];
+      ++pose_failed;
+      if (!options.dry_run && mine) WriteFailedRun(jobs[i].run_dir, FailureOf(jobs[i], "colmap", pose_errors[i]));
+    } else if (colmap_first[i]) {
+      status.message = "colmap first";
+      if (mine) ++colmap_planned;
+    } else if (JobIsDone(spec, jobs[i], options, &total)) {
       status.state = "done";
-    } else if (options.only_job < 0 || options.only_job == static_cast<int>(i)) {
+      if (!options.dry_run && mine) ClearFailedRun(jobs[i].run_dir);
+    } else if (mine) {
+      if (!options.dry_run) ClearFailedRun(jobs[i].run_dir);
       todo.push_back(i);
       to_run.push_back({jobs[i].method, jobs[i].dataset, jobs[i].scene, jobs[i].seed, total,
                         jobs[i].run_dir});
     }
     statuses.push_back(status);
   }
-  std::printf("matrix %s: %zu jobs, %zu done, %zu to run\n", spec.name.c_str(), jobs.size(),
+  std::printf("matrix %s: %zu jobs, %zu done, %zu to run%s\n", spec.name.c_str(), jobs.size(),
               static_cast<size_t>(std::count_if(statuses.begin(), statuses.end(),
                                                 [](const JobStatus& s) { return s.state == "done"; })),
-              todo.size());
+              todo.size() + colmap_planned,
+              pose_failed > 0 ? fmt::format(", {} failed (colmap)", pose_failed).c_str() : "");
   if (options.dry_run) {
     for (const JobStatus& s : statuses)
-      std::printf("  %-8s %s\n", s.state.c_str(), s.job.run_dir.c_str());
+      std::printf("  %-8s %s%s%s\n", s.state.c_str(), s.job.run_dir.c_str(),
+                  s.message.empty() ? "" : ": ", s.message.c_str());
     return statuses;
   }
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -271,9 +426,13 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
     const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
     s.state = ok ? "ran" : "failed";
     if (!ok) {
+      const std::string log = (fs::path(jobs[i].run_dir) / "runner_log.txt").string();
       s.message = WIFEXITED(status) ? fmt::format("exit code {}", WEXITSTATUS(status))
                                     : "killed by a signal";
-      s.message += "; see " + (fs::path(jobs[i].run_dir) / "runner_log.txt").string();
+      s.message += "; see " + log;
+      const std::string last = LastLogLine(log);
+      WriteFailedRun(jobs[i].run_dir,
+                     FailureOf(jobs[i], "train", last.empty() ? s.message : last + " (" + s.message + ")"));
     }
     const double now = now_s();
     progress.Poll(now);

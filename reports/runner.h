@@ -10,6 +10,20 @@
 // with --repo/--python/--set from the matrix's "external" entry and the method's overrides; what
 // the matrix leaves empty comes from $WSNERF_REPO_<NAME>, $WSNERF_PYTHON_<NAME> and
 // $WSNERF_PYTHON, which the child inherits.
+//
+// Estimated poses. Before any job runs, every scene of a dataset with "poses": "colmap" that a
+// job to run needs gets COLMAP's poses (datasets/colmap_scene.h): once per scene content, into
+// <runs_root>/<matrix>/colmap/<dataset>/<scene>-<key12>/, reused while the images are the same;
+// its jobs then train on that folder (their config's scene_dir, so a change of content retrains
+// them) and their results.json record the poses ("poses": source, registered views, ATE, cache
+// key). A scene whose views do not all register fails its jobs with the error ("colmap: 3 of 34
+// views did not register: ..."), recorded as <run_dir>/failed.json for the tables; the other
+// jobs run. --dry-run only looks the cache up. A Slurm array task (--only-job) prepares only its
+// own job's scene, under a lock shared with the other tasks of that scene, so the first one runs
+// COLMAP and the rest reuse its folder.
+//
+// A job whose process fails also leaves failed.json (stage "train", the last line of its log);
+// a job found done, or started again, loses it.
 
 #include <string>
 #include <vector>

@@ -24,11 +24,13 @@ constexpr const char* kDagger = "†";
 
 std::string FormatCell(const Cell& cell, const std::string& metric) {
   if (cell.absent) return "absent";
-  if (cell.Empty()) return "-";
+  if (cell.Empty()) return cell.failed > 0 ? "failed" : "-";
   const int d = Decimals(metric);
   const std::string mark = cell.NotSignificant() ? kDagger : "";
-  if (cell.seeds < 2) return fmt::format("{:.{}f}{}", cell.mean, d, mark);
-  return fmt::format("{:.{}f} ± {:.{}f} (n={}){}", cell.mean, d, cell.std, d, cell.seeds, mark);
+  const std::string failed = cell.failed > 0 ? fmt::format(" ({} failed)", cell.failed) : "";
+  if (cell.seeds < 2) return fmt::format("{:.{}f}{}{}", cell.mean, d, mark, failed);
+  return fmt::format("{:.{}f} ± {:.{}f} (n={}){}{}", cell.mean, d, cell.std, d, cell.seeds, mark,
+                     failed);
 }
 
 std::vector<std::string> FlatMetrics(const TableSpec& spec) {
@@ -187,7 +189,8 @@ std::string DatasetGroup(const std::string& dataset) {
   return "";
 }
 
-Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records) {
+Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records,
+                 const std::vector<FailedRun>& failures) {
   Table table;
   table.spec = spec;
   table.rows = spec.rows;
@@ -197,7 +200,17 @@ Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records) {
       if (r.method.find('/') == std::string::npos &&
           std::find(table.rows.begin(), table.rows.end(), r.method) == table.rows.end())
         table.rows.push_back(r.method);
+    for (const FailedRun& f : failures)
+      if (f.method.find('/') == std::string::npos &&
+          std::find(table.rows.begin(), table.rows.end(), f.method) == table.rows.end())
+        table.rows.push_back(f.method);
   }
+  std::set<std::string> groups;
+  for (const ColumnGroup& g : spec.groups) groups.insert(g.name);
+  for (const FailedRun& f : failures)
+    if (groups.count(DatasetGroup(f.dataset)) &&
+        std::find(table.rows.begin(), table.rows.end(), f.method) != table.rows.end())
+      table.failures.push_back(f);
   const std::vector<std::string> flat = FlatMetrics(spec);
   table.cells.assign(table.rows.size(), std::vector<Cell>(flat.size()));
   for (size_t r = 0; r < table.rows.size(); ++r) {
@@ -220,6 +233,10 @@ Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records) {
       for (const auto& [seed, scenes] : by_seed)
         for (const auto& [scene, v] : scenes)
           cell.samples[scene + "#" + std::to_string(seed)] = v;
+      for (const FailedRun& f : table.failures)
+        if (f.method == table.rows[r] && DatasetGroup(f.dataset) == group &&
+            !cell.samples.count(f.dataset + "/" + f.scene + "#" + std::to_string(f.seed)))
+          ++cell.failed;
       cell.absent = absent && by_seed.empty();
       std::vector<double> seed_means;
       for (const auto& [seed, scenes] : by_seed) {
@@ -289,6 +306,8 @@ std::string RenderMarkdown(const Table& table, const std::optional<Json>& paper)
                     seeds.empty() ? "-" : fmt::format("{}", fmt::join(seeds, ", ")),
                     scenes.empty() ? "-" : fmt::format("{}", fmt::join(scenes, ", ")));
   if (const std::string note = SignificanceNote(table); !note.empty()) md += "\n" + note + "\n";
+  if (const std::string failed = RenderFailuresMarkdown(table.failures); !failed.empty())
+    md += "\n" + failed;
   if (paper && paper->contains(table.spec.paper_key)) {
     md += "\nThe paper's numbers (BlurRF data, as printed; not comparable to our generated data "
           "except in ordering):\n\n| paper row | ours |";
@@ -342,7 +361,7 @@ std::string RenderLatex(const Table& table) {
       const std::string metric = flat[c].substr(flat[c].find(':') + 1);
       const Cell& cell = table.cells[r][c];
       std::string text = cell.absent ? "absent"
-                         : cell.Empty() ? "--"
+                         : cell.Empty() ? (cell.failed > 0 ? "failed" : "--")
                                         : fmt::format("{:.{}f}", cell.mean, Decimals(metric));
       if (cell.seeds > 1)
         text += fmt::format("$\\pm${:.{}f}\\,({})", cell.std, Decimals(metric), cell.seeds);
@@ -361,26 +380,39 @@ std::string RenderLatex(const Table& table) {
 std::string RenderCsv(const Table& table) {
   // The last four columns: the paired test against the column's reference row.
   std::string csv =
-      "method,group,metric,mean,std,seeds,scenes,state,reference,pairs,p_value,not_significant\n";
+      "method,group,metric,mean,std,seeds,scenes,state,reference,pairs,p_value,not_significant,"
+      "failed\n";
   const std::vector<std::string> flat = FlatMetrics(table.spec);
   for (size_t r = 0; r < table.rows.size(); ++r) {
     for (size_t c = 0; c < flat.size(); ++c) {
       const Cell& cell = table.cells[r][c];
       const std::string group = flat[c].substr(0, flat[c].find(':'));
       const std::string metric = flat[c].substr(flat[c].find(':') + 1);
-      const std::string state = cell.absent ? "absent" : cell.Empty() ? "missing" : "ok";
-      csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{}\n", table.rows[r], group, metric,
+      const std::string state = cell.absent  ? "absent"
+                                : cell.Empty() ? (cell.failed > 0 ? "failed" : "missing")
+                                               : "ok";
+      csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{}\n", table.rows[r], group, metric,
                          cell.Empty() || cell.absent ? "" : fmt::format("{:.6g}", cell.mean),
                          cell.Empty() || cell.absent ? "" : fmt::format("{:.6g}", cell.std),
                          cell.seeds, cell.scenes, state, cell.reference ? 1 : 0, cell.pairs,
                          cell.p_value ? fmt::format("{:.6g}", *cell.p_value) : "",
-                         cell.NotSignificant() ? 1 : 0);
+                         cell.NotSignificant() ? 1 : 0, cell.failed);
     }
   }
   return csv;
 }
 
-std::string RenderPerSceneMarkdown(const std::vector<RunRecord>& records) {
+std::string RenderFailuresMarkdown(const std::vector<FailedRun>& failures) {
+  if (failures.empty()) return "";
+  std::string md = "Failed jobs (not in the means):\n\n";
+  for (const FailedRun& f : failures)
+    md += fmt::format("- {}/{} {} seed {} ({}): {}\n", f.dataset, f.scene, f.method, f.seed,
+                      f.stage, f.error);
+  return md;
+}
+
+std::string RenderPerSceneMarkdown(const std::vector<RunRecord>& records,
+                                   const std::vector<FailedRun>& failures) {
   // (dataset, scene, method) -> metric -> values over seeds
   std::map<std::tuple<std::string, std::string, std::string>, std::map<std::string, std::vector<double>>>
       cells;
@@ -392,6 +424,13 @@ std::string RenderPerSceneMarkdown(const std::vector<RunRecord>& records) {
       if (it.value().is_number()) row[it.key()].push_back(it.value().get<double>());
     }
   }
+  // Rows whose every seed failed (a row with some runs keeps its values; the list names the rest).
+  std::set<std::tuple<std::string, std::string, std::string>> failed_rows;
+  for (const FailedRun& f : failures) {
+    const auto key = std::make_tuple(f.dataset, f.scene, f.method);
+    if (!cells.count(key)) failed_rows.insert(key);
+  }
+  for (const auto& key : failed_rows) cells[key];
   std::string md = "### Per scene (mean over seeds)\n\n| dataset | scene | method | seeds |";
   std::string rule = "|---|---|---|---|";
   for (const std::string& m : metrics) {
@@ -409,6 +448,10 @@ std::string RenderPerSceneMarkdown(const std::vector<RunRecord>& records) {
                       seeds);
     for (const std::string& m : metrics) {
       auto it = row.find(m);
+      if (failed_rows.count(key)) {
+        md += " failed |";
+        continue;
+      }
       if (it == row.end() || it->second.empty()) {
         md += " absent |";
         continue;
@@ -419,16 +462,17 @@ std::string RenderPerSceneMarkdown(const std::vector<RunRecord>& records) {
     }
     md += "\n";
   }
+  if (const std::string failed = RenderFailuresMarkdown(failures); !failed.empty()) md += "\n" + failed;
   return md;
 }
 
 std::string WriteTables(const std::vector<RunRecord>& records, const std::string& out_dir,
-                        const std::optional<Json>& paper) {
+                        const std::optional<Json>& paper, const std::vector<FailedRun>& failures) {
   CreateDirectories(out_dir);
   std::string both;
   int index = 1;
   for (const TableSpec& spec : {TableOneSpec(), TableTwoSpec()}) {
-    const Table table = BuildTable(spec, records);
+    const Table table = BuildTable(spec, records, failures);
     const std::string md = RenderMarkdown(table, paper);
     const std::string stem = (fs::path(out_dir) / ("table" + std::to_string(index++))).string();
     WriteFileAtomic(stem + ".md", md);
@@ -436,7 +480,8 @@ std::string WriteTables(const std::vector<RunRecord>& records, const std::string
     WriteFileAtomic(stem + ".csv", RenderCsv(table));
     both += md + "\n";
   }
-  WriteFileAtomic((fs::path(out_dir) / "per_scene.md").string(), RenderPerSceneMarkdown(records));
+  WriteFileAtomic((fs::path(out_dir) / "per_scene.md").string(),
+                   RenderPerSceneMarkdown(records, failures));
   return both;
 }
 

@@ -47,6 +47,9 @@ struct Cell {
   std::optional<double> p_value;
   int pairs = 0;
   bool reference = false;  // this cell is its column's reference
+  // (scene, seed) units of this row and group whose job failed (reports/result_store.h
+  // FailedRun): not in the mean; a cell with no value and failures shows "failed".
+  int failed = 0;
   bool NotSignificant(double alpha = 0.05) const { return p_value && *p_value >= alpha; }
   bool Empty() const { return seeds == 0 && !absent; }
 };
@@ -55,6 +58,7 @@ struct Table {
   TableSpec spec;
   std::vector<std::string> rows;
   std::vector<std::vector<Cell>> cells;  // [row][flattened group metric]
+  std::vector<FailedRun> failures;       // the failed jobs of this table's rows and groups
 };
 
 // Rendering conventions that the Markdown/LaTeX/CSV tables and the HTML report share (a
@@ -72,7 +76,10 @@ std::string PaperRowName(const std::string& method, const std::string& paper_key
 // The keys of a paper table in the paper's row order (unknown keys after, in file order).
 std::vector<std::string> PaperRowOrder(const Json& rows, const std::string& paper_key);
 
-Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records);
+// failures (CollectFailures) count into the cells of their method and group, and a method
+// whose every job failed still gets its row (in Table I; Table II's rows are fixed).
+Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records,
+                 const std::vector<FailedRun>& failures = {});
 
 // The paper's numbers (reference/paper_tables.json layout); nullopt when the file is absent.
 std::optional<Json> ReadPaperTables(const std::string& path);
@@ -80,11 +87,16 @@ std::optional<Json> ReadPaperTables(const std::string& path);
 std::string RenderMarkdown(const Table& table, const std::optional<Json>& paper);
 std::string RenderLatex(const Table& table);
 std::string RenderCsv(const Table& table);
-std::string RenderPerSceneMarkdown(const std::vector<RunRecord>& records);
+// Failed jobs get a row of "failed" cells and are listed with their errors below the table.
+std::string RenderPerSceneMarkdown(const std::vector<RunRecord>& records,
+                                   const std::vector<FailedRun>& failures = {});
+// "Failed jobs (not in the means):" and one line per job with its stage and error; "" for none.
+std::string RenderFailuresMarkdown(const std::vector<FailedRun>& failures);
 
 // Writes table1.{md,tex,csv}, table2.{md,tex,csv}, per_scene.md into out_dir (atomically) and
 // returns the Markdown of both tables.
 std::string WriteTables(const std::vector<RunRecord>& records, const std::string& out_dir,
-                        const std::optional<Json>& paper);
+                        const std::optional<Json>& paper,
+                        const std::vector<FailedRun>& failures = {});
 
 }  // namespace wsnerf

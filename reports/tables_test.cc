@@ -177,5 +177,72 @@ TEST(TablesTest, EveryPaperRowHasItsNativeOrExternalMethod) {
       << RenderMarkdown(table, paper);
 }
 
+// Failed jobs (failed.json, e.g. COLMAP views that did not register) are shown, not dropped:
+// a cell whose every job failed reads "failed" (a method with no run at all still gets its
+// row), a cell with some runs counts the failures, and every format names them; the result
+// store reports a run folder that holds failed.json as failed, not its stale results.json.
+TEST(TablesTest, FailedJobsShowAsFailedWithTheirErrors) {
+  const std::string dir = testing::MakeTempDir("tables_failed");
+  auto results = [](const std::string& method, const std::string& scene) {
+    return Json{{"method", method}, {"dataset", "motion"}, {"scene", scene}, {"seed", 0},
+                {"protocol", "blurrf"}, {"mean", {{"psnr", 20.5}}}};
+  };
+  WriteJsonFile(dir + "/runs/motion/a/nerf/seed0/results.json", results("nerf", "a"));
+  // A stale results.json of an earlier config beside the latest attempt's failure.
+  WriteJsonFile(dir + "/runs/motion/b/nerf/seed0/results.json", results("nerf", "b"));
+  FailedRun f;
+  f.method = "nerf";
+  f.dataset = "motion";
+  f.scene = "b";
+  f.stage = "colmap";
+  f.error = "colmap: 3 of 34 views did not register: 003, 010, 017";
+  WriteFailedRun(dir + "/runs/motion/b/nerf/seed0", f);
+  f.method = "bad-nerf";
+  f.scene = "a";
+  f.stage = "train";
+  f.error = "error: out of memory (exit code 1)";
+  WriteFailedRun(dir + "/runs/motion/a/bad-nerf/seed0", f);
+  const std::vector<RunRecord> records = CollectResults(dir + "/runs");
+  ASSERT_EQ(records.size(), 1u);
+  EXPECT_EQ(records[0].scene, "a");
+  const std::vector<FailedRun> failures = CollectFailures(dir + "/runs");
+  ASSERT_EQ(failures.size(), 2u);
+  EXPECT_EQ(failures[0].method, "bad-nerf");
+  EXPECT_EQ(failures[1].error, "colmap: 3 of 34 views did not register: 003, 010, 017");
+  EXPECT_EQ(failures[1].path, dir + "/runs/motion/b/nerf/seed0/failed.json");
+
+  Table table = BuildTable(TableOneSpec(), records, failures);
+  ASSERT_EQ(table.rows, (std::vector<std::string>{"nerf", "bad-nerf"}));
+  EXPECT_EQ(table.cells[0][0].failed, 1);
+  EXPECT_EQ(table.cells[0][0].seeds, 1);
+  EXPECT_DOUBLE_EQ(table.cells[0][0].mean, 20.5);  // scene a only
+  EXPECT_TRUE(table.cells[1][0].Empty());
+  EXPECT_EQ(table.cells[1][0].failed, 1);
+  EXPECT_EQ(table.cells[0][3].failed, 0);  // defocus: nothing failed there
+  const std::string md = RenderMarkdown(table, std::nullopt);
+  EXPECT_NE(md.find("| nerf | **20.50 (1 failed)** |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| bad-nerf | failed |"), std::string::npos) << md;
+  EXPECT_NE(md.find("- motion/b nerf seed 0 (colmap): colmap: 3 of 34 views did not register: 003, 010, 017"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(RenderLatex(table).find("bad-nerf & failed"), std::string::npos) << RenderLatex(table);
+  const std::string csv = RenderCsv(table);
+  EXPECT_NE(csv.find(",not_significant,failed\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("bad-nerf,motion,psnr,,,0,0,failed,0,0,,0,1\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("nerf,motion,psnr,20.5,0,1,1,ok,"), std::string::npos) << csv;
+  const std::string per_scene = RenderPerSceneMarkdown(records, failures);
+  EXPECT_NE(per_scene.find("| motion | b | nerf | 0 | failed |"), std::string::npos) << per_scene;
+  EXPECT_NE(per_scene.find("(train): error: out of memory"), std::string::npos) << per_scene;
+  // Without failures nothing changes: no list, '-' for the missing run.
+  const std::string plain = RenderMarkdown(BuildTable(TableOneSpec(), records), std::nullopt);
+  EXPECT_EQ(plain.find("Failed jobs"), std::string::npos);
+  EXPECT_EQ(plain.find("failed"), std::string::npos) << plain;
+  // A job attempted again loses its failure.
+  ClearFailedRun(dir + "/runs/motion/b/nerf/seed0");
+  EXPECT_EQ(CollectResults(dir + "/runs").size(), 2u);
+  EXPECT_EQ(CollectFailures(dir + "/runs").size(), 1u);
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace wsnerf
