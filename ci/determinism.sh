@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Determinism check (issue 14, item 3): the same config, seed and thread count must give identical
-# results.json metrics; this script also reports what a different thread count changes.
+# results.json metrics, and so must a different thread count (every sum whose order followed the
+# thread count now has a fixed order: ws_nerf/hash_encoding.cc, ws_nerf/nafnet.cc).
 #
 #   ci/determinism.sh [WSNERF_BINARY] [WORK_DIR]
 #
@@ -13,13 +14,17 @@
 #     metrics and the sha256 of the renders compared;
 #   * `wsnerf tables` over the runs: the .md, .csv and .tex outputs compared.
 # Prints one line per item: identical / DIFFERENT (with the first differing metric). Exits 1 when
-# a same-thread-count pair differs; a thread-count difference is reported, not an error.
+# any pair differs (WSNERF_DET_THREADS_LENIENT=1: a thread-count difference is only reported).
 # Takes ~10 minutes on 2 cores. Not part of .ci/run (the methods e2e tests check repeatability of
 # the trainer in-process).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=${1:-build/wsnerf}
 work=${2:-$(mktemp -d /tmp/wsnerf_determinism.XXXXXX)}
+lenient=${WSNERF_DET_THREADS_LENIENT:-0}
+fail_on() {  # $1: "same" or "threads", the kind of pair that differed
+  if [[ $1 == same || $lenient != 1 ]]; then failed=1; fi
+}
 threads=${WSNERF_DET_THREADS:-2}
 threads2=${WSNERF_DET_THREADS2:-1}
 iterations=${WSNERF_DET_ITERATIONS:-100}
@@ -57,7 +62,7 @@ for pair in "a b same" "a c threads"; do
     report+=("generate ($3): identical ($(tree_sums "$work/gen_$1" | wc -l) files)")
   else
     report+=("generate ($3): DIFFERENT: $(head -3 "$work/gen_$1$2.diff" | tr '\n' ' ')")
-    [[ $3 == same ]] && failed=1
+    fail_on "$3"
   fi
 done
 scene=$work/gen_a/motion/test/scene000
@@ -116,7 +121,7 @@ for m in $methods; do
     [[ -f $ra && -f $rb ]] || continue
     verdict=$(compare_results "$ra" "$rb")
     report+=("train $m ($2): $verdict")
-    [[ $2 == same && $verdict == DIFFERENT* ]] && failed=1
+    [[ $verdict == DIFFERENT* ]] && fail_on "$2"
   done
 done
 
@@ -134,7 +139,7 @@ for pair in "a b same" "a c threads"; do
     report+=("tables ($3): identical ($(table_sums "$work/tables_$1" | wc -l) files)")
   else
     report+=("tables ($3): DIFFERENT")
-    [[ $3 == same ]] && failed=1
+    fail_on "$3"
   fi
 done
 

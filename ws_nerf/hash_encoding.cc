@@ -211,10 +211,36 @@ void ForwardKernel(const at::Tensor& positions, const at::Tensor& table,
   });
 }
 
+// d out / d x of one point at one level: d out / d w_d = sum_c (sign_d(c) prod_{e != d}
+// factor_e(c)) <table_c, g>, times the level's scale; zero outside the unit cube.
+template <typename scalar_t, int F>
+inline void PositionGradient(const scalar_t* tab, const scalar_t* gl, const Corners<scalar_t>& cs,
+                             scalar_t s, scalar_t v[3]) {
+  const scalar_t a[2][3] = {{scalar_t(1) - cs.w[0], scalar_t(1) - cs.w[1], scalar_t(1) - cs.w[2]},
+                            {cs.w[0], cs.w[1], cs.w[2]}};
+  scalar_t dw[3] = {0, 0, 0};
+  for (int c = 0; c < 8; ++c) {
+    const scalar_t* t = tab + cs.row[c] * F;
+    scalar_t dot = 0;
+    for (int f = 0; f < F; ++f) dot += t[f] * gl[f];
+    const int b0 = c & 1, b1 = (c >> 1) & 1, b2 = (c >> 2) & 1;
+    dw[0] += (b0 ? dot : -dot) * a[b1][1] * a[b2][2];
+    dw[1] += (b1 ? dot : -dot) * a[b0][0] * a[b2][2];
+    dw[2] += (b2 ? dot : -dot) * a[b0][0] * a[b1][1];
+  }
+  for (int d = 0; d < 3; ++d) v[d] = cs.inside[d] ? dw[d] * s : scalar_t(0);
+}
+
 // Backward. The levels are split into chunks (as many as threads); chunk k owns the table rows
-// of its levels (disjoint: no races) and a private position-gradient buffer; the buffers are
-// summed in chunk order afterwards, so the result depends only on the thread count. Within a
-// chunk the loop is level-outer (the level's table and gradient rows stay in cache).
+// of its levels (disjoint: no races) and visits the points in order, so the table gradient does
+// not depend on the thread count. Within a chunk the loop is level-outer (the level's table and
+// gradient rows stay in cache).
+// The position gradient is each point's sum over the levels, added in level order whatever the
+// thread count (issue 14: a sum of per-chunk partial sums moved bad-nerf's pose gradients, and
+// its PSNR by ~1e-6 dB, with the thread count): chunk 0 adds its levels straight into the
+// result; every level of the other chunks writes its own [N,3] slab, and the slabs are added in
+// level order afterwards (points split over threads). One thread: one fused pass, no slabs.
+// Cost: (L - levels of chunk 0) x N x 3 values of memory, the same traffic as per-chunk buffers.
 template <typename scalar_t, int F>
 void BackwardKernel(const at::Tensor& positions, const at::Tensor& table,
                     const std::vector<LevelInfo>& levels, const at::Tensor& grad_output,
@@ -226,20 +252,32 @@ void BackwardKernel(const at::Tensor& positions, const at::Tensor& table,
   const scalar_t* tab = table.data_ptr<scalar_t>();
   const scalar_t* go = grad_output.data_ptr<scalar_t>();
   scalar_t* gt = grad_table.data_ptr<scalar_t>();
-  std::vector<at::Tensor> dpos_buffers;
-  if (grad_positions != nullptr) {
-    for (int k = 0; k < num_chunks; ++k) dpos_buffers.push_back(at::zeros({n, 3}, positions.options()));
+  const bool need_pos = grad_positions != nullptr;
+  // Levels [0, first_slab_level) (chunk 0) accumulate into dpos; level l >= first_slab_level
+  // writes slab l - first_slab_level.
+  const int first_slab_level = num_levels / num_chunks;
+  at::Tensor dpos, slabs;
+  if (need_pos) {
+    dpos = at::zeros({n, 3}, positions.options());
+    if (first_slab_level < num_levels) {
+      slabs = at::empty({num_levels - first_slab_level, n, 3}, positions.options());
+    }
   }
+  scalar_t* dpos_data = need_pos ? dpos.data_ptr<scalar_t>() : nullptr;
+  scalar_t* slab_data = slabs.defined() ? slabs.data_ptr<scalar_t>() : nullptr;
   at::parallel_for(0, num_chunks, 1, [&](int64_t kbegin, int64_t kend) {
     for (int64_t k = kbegin; k < kend; ++k) {
       const int l0 = int(k * num_levels / num_chunks);
       const int l1 = int((k + 1) * num_levels / num_chunks);
-      scalar_t* dp = grad_positions ? dpos_buffers[k].data_ptr<scalar_t>() : nullptr;
       for (int l = l0; l < l1; ++l) {
         const LevelInfo& lv = levels[l];
         const scalar_t s = scalar_t(lv.scale);
-        // One point: scatter into this level's gradient rows (owned by this chunk) and
-        // accumulate d out / d w_d = sum_c (sign_d(c) prod_{e != d} factor_e(c)) <table_c, g>.
+        const bool accumulate_direct = l < first_slab_level;
+        scalar_t* dp = !need_pos           ? nullptr
+                       : accumulate_direct ? dpos_data
+                                           : slab_data + int64_t(l - first_slab_level) * n * 3;
+        // One point: scatter into this level's gradient rows (owned by this chunk) and the
+        // position gradient of the level.
         auto accumulate = [&](int64_t i, const Corners<scalar_t>& cs) {
           const scalar_t* gl = go + i * num_levels * F + l * F;
           for (int c = 0; c < 8; ++c) {
@@ -247,20 +285,14 @@ void BackwardKernel(const at::Tensor& positions, const at::Tensor& table,
             for (int f = 0; f < F; ++f) t[f] += cs.weight[c] * gl[f];
           }
           if (dp) {
-            const scalar_t a[2][3] = {
-                {scalar_t(1) - cs.w[0], scalar_t(1) - cs.w[1], scalar_t(1) - cs.w[2]},
-                {cs.w[0], cs.w[1], cs.w[2]}};
-            scalar_t dw[3] = {0, 0, 0};
-            for (int c = 0; c < 8; ++c) {
-              const scalar_t* t = tab + cs.row[c] * F;
-              scalar_t dot = 0;
-              for (int f = 0; f < F; ++f) dot += t[f] * gl[f];
-              const int b0 = c & 1, b1 = (c >> 1) & 1, b2 = (c >> 2) & 1;
-              dw[0] += (b0 ? dot : -dot) * a[b1][1] * a[b2][2];
-              dw[1] += (b1 ? dot : -dot) * a[b0][0] * a[b2][2];
-              dw[2] += (b2 ? dot : -dot) * a[b0][0] * a[b1][1];
+            scalar_t v[3];
+            PositionGradient<scalar_t, F>(tab, gl, cs, s, v);
+            scalar_t* o = dp + 3 * i;
+            if (accumulate_direct) {
+              for (int d = 0; d < 3; ++d) o[d] += v[d];
+            } else {
+              for (int d = 0; d < 3; ++d) o[d] = v[d];
             }
-            for (int d = 0; d < 3; ++d) dp[3 * i + d] += cs.inside[d] ? dw[d] * s : scalar_t(0);
           }
         };
         if (!lv.hashed) {
@@ -291,11 +323,22 @@ void BackwardKernel(const at::Tensor& positions, const at::Tensor& table,
       }
     }
   });
-  if (grad_positions != nullptr) {
-    at::Tensor total = dpos_buffers[0];
-    for (int k = 1; k < num_chunks; ++k) total.add_(dpos_buffers[k]);
-    *grad_positions = total;
+  if (!need_pos) return;
+  if (slab_data != nullptr) {
+    const int64_t num_slabs = num_levels - first_slab_level;
+    // Blocks of points (cache resident) with the slabs outer: one stream at a time.
+    constexpr int64_t kSumBlock = 2048;
+    at::parallel_for(0, n, kSumBlock, [&](int64_t begin, int64_t end) {
+      for (int64_t b0 = begin; b0 < end; b0 += kSumBlock) {
+        const int64_t b1 = std::min(end, b0 + kSumBlock);
+        for (int64_t j = 0; j < num_slabs; ++j) {
+          const scalar_t* q = slab_data + j * n * 3;
+          for (int64_t e = 3 * b0; e < 3 * b1; ++e) dpos_data[e] += q[e];
+        }
+      }
+    });
   }
+  *grad_positions = dpos;
 }
 
 template <typename scalar_t>

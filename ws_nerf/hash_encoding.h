@@ -8,9 +8,9 @@
 //
 // HashEncode is a fused CPU kernel (forward and backward, at::parallel_for, no atomics: the
 // table gradient is accumulated with the levels partitioned over threads, the position gradient
-// in per-chunk buffers reduced in a fixed order, so results are deterministic for a fixed thread
-// count). HashEncodeReference is the same operation composed of plain libtorch ops (parity
-// tests and the benchmark baseline).
+// per level and added in level order, so results are bit-identical for every thread count).
+// HashEncodeReference is the same operation composed of plain libtorch ops (parity tests and the
+// benchmark baseline).
 
 #include <ATen/ATen.h>
 

@@ -161,8 +161,10 @@ TEST(HashEncoding, ParallelForUsesSeveralThreads) {
   EXPECT_EQ(threads.size(), 2u) << at::get_parallel_info();
 }
 
-// The multi-threaded paths (points split for the forward, levels split with per-chunk
-// position-gradient buffers for the backward) agree with the single-threaded result.
+// The multi-threaded paths (points split for the forward; levels split for the backward, the
+// position gradient's levels added in level order from per-level slabs) give the bits of the
+// single-threaded pass. Issue 14: the position gradient used to be a sum of per-thread partial
+// sums (~1 ulp apart between thread counts), which moved bad-nerf's pose gradients and metrics.
 TEST(HashEncoding, ThreadCountsAgree) {
   at::manual_seed(19);
   HashEncodingOptions o = TinyOptions();
@@ -184,9 +186,13 @@ TEST(HashEncoding, ThreadCountsAgree) {
   }
   at::set_num_threads(saved);
   for (int k = 1; k < 3; ++k) {
-    EXPECT_TRUE(at::equal(y[0], y[k]));    // forward: each row written by one thread
-    EXPECT_TRUE(at::equal(gt[0], gt[k]));  // table rows: each level owned by one chunk
-    EXPECT_TRUE(at::allclose(gx[0], gx[k], 1e-5, 1e-5));  // summed in a different grouping
+    // Bits (a signed zero included), not only values.
+    auto bits = [](const at::Tensor& t) { return t.view(at::kInt); };
+    EXPECT_TRUE(at::equal(bits(y[0]), bits(y[k])));    // forward: each row written by one thread
+    EXPECT_TRUE(at::equal(bits(gt[0]), bits(gt[k])));  // table rows: each level owned by one chunk
+    EXPECT_TRUE(at::equal(bits(gx[0]), bits(gx[k])))   // each point's levels added in level order
+        << "threads " << k + 1 << ": max |difference| "
+        << (gx[0] - gx[k]).abs().max().item<double>();
   }
 }
 

@@ -25,6 +25,35 @@ Conv2d MakeConv(int64_t in, int64_t out, int64_t kernel, int64_t stride = 1, int
                     .bias(bias));
 }
 
+// A 1x1 convolution of one image whose result does not depend on the thread count. libtorch
+// 1.13 picks the backend by thread count for exactly this case (ATen Convolution.cpp,
+// ConvParams::use_mkldnn: "for 1x1 filters, MKLDNN is faster than THNN when multi-threaded"):
+// an unstrided 1x1 convolution of fewer than 16 images with more than 20480 input values runs
+// its native kernel (one GEMM per image) on one thread and oneDNN on more, and the two round
+// differently (~1 ulp; it moved N0/Ng's estimates and so deepdeblurrf's and ws-nerf's metrics
+// between --threads 1 and 2). Here one image is always that GEMM (bit-identical to libtorch's
+// one-thread result; BLAS threads do not follow --threads), and was as fast as oneDNN or
+// faster at 2 threads. Batches (train-deblur's training crops) keep libtorch's choice.
+at::Tensor Conv1x1(torch::nn::Conv2dImpl& conv, const at::Tensor& x) {
+  const auto& o = conv.options;
+  const at::Tensor& w = conv.weight;
+  const auto* padding = c10::get_if<torch::ExpandingArray<2>>(&o.padding());
+  const bool plain_1x1 = w.dim() == 4 && w.size(2) == 1 && w.size(3) == 1 && o.groups() == 1 &&
+                         (*o.stride())[0] == 1 && (*o.stride())[1] == 1 &&
+                         (*o.dilation())[0] == 1 && (*o.dilation())[1] == 1 && padding != nullptr &&
+                         (**padding)[0] == 0 && (**padding)[1] == 0;
+  if (!plain_1x1 || x.dim() != 4 || x.size(0) != 1 || !x.is_cpu() || x.is_mkldnn() ||
+      x.scalar_type() != at::kFloat || w.scalar_type() != at::kFloat) {
+    return conv.forward(x);
+  }
+  const int64_t co = w.size(0), ci = w.size(1);
+  const at::Tensor xm = x.contiguous().view({ci, x.size(2) * x.size(3)});
+  const at::Tensor wm = w.reshape({co, ci});
+  const at::Tensor y =
+      conv.bias.defined() ? at::addmm(conv.bias.unsqueeze(1), wm, xm) : at::mm(wm, xm);
+  return y.view({1, co, x.size(2), x.size(3)});
+}
+
 // Official NAFBlock(c) parameters in state-dict order (own parameters first, then children in
 // construction order: conv1, conv2, conv3, sca, conv4, conv5, norm1, norm2).
 void AppendBlockTensors(const std::string& prefix, int64_t c,
@@ -158,15 +187,15 @@ NafBlockImpl::NafBlockImpl(int64_t c, int64_t tlc_kernel) : tlc_kernel_(tlc_kern
 }
 
 at::Tensor NafBlockImpl::forward(const at::Tensor& inp) {
-  at::Tensor x = conv2_->forward(conv1_->forward(norm1_->forward(inp)));
+  at::Tensor x = conv2_->forward(Conv1x1(*conv1_, norm1_->forward(inp)));
   std::vector<at::Tensor> halves = x.chunk(2, 1);  // SimpleGate
   x = halves[0] * halves[1];
-  x = x * sca_conv_->forward(NafNetChannelPool(x, tlc_kernel_));
-  x = conv3_->forward(x);
+  x = x * Conv1x1(*sca_conv_, NafNetChannelPool(x, tlc_kernel_));
+  x = Conv1x1(*conv3_, x);
   const at::Tensor y = inp + x * beta_;
-  x = conv4_->forward(norm2_->forward(y));
+  x = Conv1x1(*conv4_, norm2_->forward(y));
   halves = x.chunk(2, 1);
-  x = conv5_->forward(halves[0] * halves[1]);
+  x = Conv1x1(*conv5_, halves[0] * halves[1]);
   return y + x * gamma_;
 }
 
@@ -228,7 +257,9 @@ at::Tensor NafNetImpl::forward(const at::Tensor& input) {
   }
   x = RunBlocks(*middle_blks_, x);
   for (size_t i = 0; i < levels; ++i) {
-    x = up_seq_[i]->forward(x) + skips[levels - 1 - i];
+    // ups.i = [1x1 conv, PixelShuffle(2)].
+    x = at::pixel_shuffle(Conv1x1(*up_seq_[i]->ptr<torch::nn::Conv2dImpl>(0), x), 2) +
+        skips[levels - 1 - i];
     x = RunBlocks(*decoder_seq_[i], x);
   }
   x = ending_->forward(x);

@@ -1,5 +1,6 @@
 #include "ws_nerf/nafnet.h"
 
+#include <ATen/Parallel.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -330,6 +331,34 @@ TEST(NafNet, RunNafNetShapeRangeAndMode) {
   EXPECT_THROW(RunNafNet(*n0, blurry, blurry), UserError);
   EXPECT_THROW(RunNafNet(*ng, blurry), UserError);
   EXPECT_THROW(RunNafNet(*ng, blurry, at::rand({11, 16, 3})), UserError);
+}
+
+// Issue 14: libtorch sends a 1x1 convolution of one image to its native kernel on one thread and
+// to oneDNN on more (different rounding), which moved N0/Ng's estimates between --threads 1 and
+// 2; Conv1x1 always runs the native kernel's GEMM. The feature maps here are large enough
+// (8 x 64 x 96 > 20480 values) for libtorch's oneDNN choice.
+TEST(NafNet, RunNafNetGivesTheSameBitsAtEveryThreadCount) {
+  at::manual_seed(8);
+  NafNetOptions o = SmallOptions(3);
+  o.width = 8;
+  NafNet n0(o);
+  o.in_channels = 6;
+  NafNet ng(o);
+  RandomizeScales(*n0, 2.0);
+  RandomizeScales(*ng, 2.0);
+  const at::Tensor blurry = at::rand({64, 96, 3});
+  const at::Tensor render = at::rand({64, 96, 3});
+  const int saved = at::get_num_threads();
+  std::vector<at::Tensor> outs;
+  for (int threads : {1, 2, 3}) {
+    at::set_num_threads(threads);
+    outs.push_back(at::cat({RunNafNet(*n0, blurry), RunNafNet(*ng, blurry, render)}, 2));
+  }
+  at::set_num_threads(saved);
+  for (size_t k = 1; k < outs.size(); ++k) {
+    EXPECT_TRUE(at::equal(outs[0].view(at::kInt), outs[k].view(at::kInt)))
+        << k + 1 << " threads: max |difference| " << (outs[0] - outs[k]).abs().max().item<double>();
+  }
 }
 
 }  // namespace
