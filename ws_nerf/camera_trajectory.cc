@@ -142,6 +142,19 @@ void CameraTrajectories::VirtualOffsets(const at::Tensor& views, at::Tensor* rot
                                         at::Tensor* translation) const {
   InterpolateTrajectory(options_.model, control_.index_select(0, views), Times(), rotation,
                         translation);
+  const int n = options_.num_virtual_cameras;
+  if (options_.anchor_middle && n % 2 == 1 && rotation->requires_grad()) {
+    // The middle camera sits at the anchored middle (identity offset after every step: exactly
+    // for the linear model, to first order for the cubic one's rotations), so its
+    // pose gradient is a common mode of the start and end offsets that AnchorMiddle discards.
+    // Detached, it stays out of Adam's moments too: the sharp render's guide loss (ws-nerf)
+    // otherwise inflated them and slowed the start-to-end updates that learn the blur. The
+    // values are unchanged.
+    at::Tensor middle = at::zeros({1, n, 1}, rotation->options());
+    middle.select(1, options_.MiddleIndex()).fill_(1.0);
+    *rotation = *rotation * (1 - middle) + rotation->detach() * middle;
+    *translation = *translation * (1 - middle) + translation->detach() * middle;
+  }
 }
 
 at::Tensor CameraTrajectories::VirtualOffsetMatrix(int view, int k) const {

@@ -168,5 +168,38 @@ TEST(CameraTrajectory, AnchorMiddleKeepsTheMiddleVirtualCameraAtThePose) {
   }
 }
 
+TEST(CameraTrajectory, AnchoredMiddleCameraCarriesNoPoseGradient) {
+  // A loss on the middle camera alone (the sharp render's guide loss) reaches the offsets only
+  // when the middle is free; anchored, its pose is fixed and it must leave Adam's moments alone.
+  for (const bool anchored : {true, false}) {
+    TrajectoryOptions options;
+    options.anchor_middle = anchored;
+    options.initial_noise = 0.01;
+    CameraTrajectories trajectories(2, options, 3);
+    at::Tensor q, t;
+    trajectories.VirtualOffsets(at::tensor({0, 1}, at::kLong), &q, &t);
+    const int mid = options.MiddleIndex();
+    ((q.select(1, mid) - 0.3).pow(2).sum() + (t.select(1, mid) - 0.5).pow(2).sum()).backward();
+    const float middle_grad = trajectories.parameters().grad().abs().sum().item<float>();
+    if (anchored) {
+      EXPECT_EQ(middle_grad, 0.0f);
+    } else {
+      EXPECT_GT(middle_grad, 1e-3f);
+    }
+    // The other cameras keep their gradient (the blur is still learned) and every value is the
+    // same as without the detach.
+    trajectories.parameters().mutable_grad() = at::Tensor();
+    at::Tensor q2, t2;
+    trajectories.VirtualOffsets(at::tensor({0, 1}, at::kLong), &q2, &t2);
+    ((q2.select(1, 0) - 0.3).pow(2).sum() + (t2.select(1, 6) - 0.5).pow(2).sum()).backward();
+    EXPECT_GT(trajectories.parameters().grad().abs().sum().item<float>(), 1e-3f) << anchored;
+    at::Tensor q_ref, t_ref;
+    InterpolateTrajectory(options.model, trajectories.parameters().detach(), trajectories.Times(),
+                          &q_ref, &t_ref);
+    EXPECT_TRUE(at::equal(q2.detach(), q_ref)) << anchored;
+    EXPECT_TRUE(at::equal(t2.detach(), t_ref)) << anchored;
+  }
+}
+
 }  // namespace
 }  // namespace wsnerf

@@ -57,6 +57,15 @@ bool Damping::Update(double reward, int64_t step, int64_t total_steps) {
   WSNERF_USER_CHECK(std::isfinite(reward), "damping: non-finite reward ", reward,
                     " at step ", step);
   WSNERF_CHECK(total_steps > 0 && step >= 0, "damping: step ", step, " of ", total_steps);
+  const bool warm = static_cast<double>(step) >=
+                    options_.warmup_fraction * static_cast<double>(total_steps);
+  // Warm-up rewards stay out of Rbar and the window (header): the first one measures the field
+  // coming into existence (+13 NIQE points on the quick scenes, against |R| < 0.1 late in
+  // training), and an EMA seeded with it stays positive for the rest of a run.
+  if (!warm) {
+    damped_ = false;
+    return false;
+  }
   rbar_ = count_ == 0 ? reward : options_.beta * rbar_ + (1.0 - options_.beta) * reward;
   ++count_;
   window_.push_back(reward);
@@ -68,9 +77,7 @@ bool Damping::Update(double reward, int64_t step, int64_t total_steps) {
   for (double r : window_) sq += (r - mean) * (r - mean);
   variance_ = sq / static_cast<double>(window_.size());
 
-  const bool warm = static_cast<double>(step) >=
-                    options_.warmup_fraction * static_cast<double>(total_steps);
-  const bool trigger = warm && (rbar_ < options_.epsilon || variance_ > options_.delta);
+  const bool trigger = (rbar_ < options_.epsilon || variance_ > options_.delta);
   if (trigger && !damped_) {
     t0_ = count_;
     t0_step_ = step;

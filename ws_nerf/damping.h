@@ -11,11 +11,15 @@
 // and uses (1 - damped) C in the loss weight and W in the guide.
 //
 // Our reading where the paper is silent:
-//  * Rbar starts at the first reward (no bias toward 0, which would look like a stall);
+//  * Rbar starts at the first reward after warm-up (no bias toward 0, which would look like a
+//    stall);
 //  * Var is the population variance (divide by n) of the last min(W, n) rewards R_t included:
 //    the window is the whole set examined, not a sample of a larger one, and one reward gives 0;
-//  * warm-up: no damping while step < warmup_fraction * total_steps (Rbar and the window still
-//    update, so the first decision after warm-up sees the recent history);
+//  * warm-up: while step < warmup_fraction * total_steps there is no damping and the rewards
+//    are not fed into Rbar or the window: Rbar starts at the first reward after warm-up. (Fed
+//    in, the first reward, from an untrained field to its first control step, is two orders of
+//    magnitude above the late ones and kept Rbar > 0 for a whole quick run, so the epsilon
+//    trigger could never fire; control_steps() counts the rewards fed in);
 //  * C_{t0} is the undamped confidence at the first control step of the episode t0 (the first
 //    Confidence() call after the trigger); while damped C = C_{t0} exp(-lambda (t - t0));
 //  * resume (hand-over ramp): damping ending at t1 leaves C_end = C_{t0} exp(-lambda (t1 - t0))

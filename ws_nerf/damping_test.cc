@@ -85,9 +85,21 @@ TEST(DampingTest, NoDampingDuringWarmUp) {
   Damping damping(o);
   for (int step = 10; step <= 80; step += 10) {
     EXPECT_EQ(damping.Update(-1.0, step, 100), step >= 50) << step;
-    EXPECT_DOUBLE_EQ(damping.rbar(), -1.0);
+    if (step >= 50) EXPECT_DOUBLE_EQ(damping.rbar(), -1.0);
   }
   EXPECT_EQ(damping.damping_start_step(), 50);
+  EXPECT_EQ(damping.control_steps(), 4);  // 50, 60, 70, 80: the warm-up rewards are not counted
+  // The warm-up rewards stay out of Rbar and the window: a field's large early gains (+10) do not
+  // hide a fall after warm-up (Rbar starts at -0.1, so damping starts at once) nor count as
+  // oscillation.
+  DampingOptions v = o;
+  v.delta = 1.0;
+  Damping late(v);
+  for (int step = 10; step < 50; step += 10) EXPECT_FALSE(late.Update(10.0, step, 100)) << step;
+  EXPECT_TRUE(late.Update(-0.1, 50, 100));
+  EXPECT_DOUBLE_EQ(late.rbar(), -0.1);
+  EXPECT_DOUBLE_EQ(late.variance(), 0.0);
+  EXPECT_EQ(late.damping_start_step(), 50);
 }
 
 TEST(DampingTest, ConfidenceDecaysWhileDampedAndResumesFromTheDecayedValue) {
