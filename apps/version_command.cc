@@ -2,14 +2,14 @@
 #include <ceres/version.h>
 #include <opencv2/core/version.hpp>
 
-#include <array>
 #include <cstdio>
-#include <memory>
+#include <sstream>
 #include <string>
 
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "core/environment.h"
+#include "core/process.h"
 #ifdef WSNERF_HAVE_WS_NERF
 #include "ws_nerf/mixed_precision.h"
 #endif
@@ -17,22 +17,18 @@
 namespace wsnerf {
 namespace {
 
-// First line printed by `colmap help`, or "" when the program is not on PATH.
+// The first line of `colmap help` that names COLMAP, or "" when the program is not on PATH.
 std::string ColmapVersion() {
-  std::unique_ptr<FILE, decltype(&pclose)> pipe(
-      popen("QT_QPA_PLATFORM=offscreen colmap help 2>/dev/null", "r"), pclose);
-  if (!pipe) return "";
-  std::array<char, 512> line{};
-  std::string out;
-  while (fgets(line.data(), line.size(), pipe.get()) != nullptr) {
-    std::string s = line.data();
-    if (s.find("COLMAP") != std::string::npos) {
-      while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
-      out = s;
-      break;
-    }
+  const ProcessResult r =
+      RunCommandCapture("QT_QPA_PLATFORM=offscreen colmap help", StderrTo::kDiscard);
+  std::istringstream lines(r.output);
+  std::string line;
+  while (std::getline(lines, line)) {
+    if (line.find("COLMAP") == std::string::npos) continue;
+    while (!line.empty() && line.back() == '\r') line.pop_back();
+    return line;
   }
-  return out;
+  return "";
 }
 
 }  // namespace

@@ -7,7 +7,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <array>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -19,6 +18,7 @@
 #include "core/environment.h"
 #include "core/error.h"
 #include "core/image_io.h"
+#include "core/process.h"
 #include "core/sha256.h"
 #include "datasets/colmap_scene.h"
 #include "datasets/scene_io.h"
@@ -55,19 +55,11 @@ std::string GetEnv(const std::string& name) {
   return v == nullptr ? "" : v;
 }
 
-// Output of a short command (git queries), trailing newline removed; nullopt-like "" on failure.
+// Output of a short command (git queries), trailing newline removed, "" on failure.
 std::string CaptureCommand(const std::string& command, int* status) {
-  FILE* pipe = popen((command + " 2>/dev/null").c_str(), "r");
-  if (pipe == nullptr) {
-    *status = -1;
-    return "";
-  }
-  std::string out;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), n);
-  const int rc = pclose(pipe);
-  *status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  ProcessResult r = RunCommandCapture(command, StderrTo::kDiscard);
+  *status = r.exit_code;
+  std::string& out = r.output;
   while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
   return out;
 }

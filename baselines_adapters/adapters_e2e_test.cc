@@ -19,10 +19,7 @@ namespace wsnerf {
 namespace {
 namespace fs = std::filesystem;
 
-testing::CommandResult Wsnerf(const std::string& args) {
-  return testing::RunCommand(std::string(WSNERF_EXE) + " " + args);
-}
-
+using testing::Wsnerf;
 class AdapterE2eTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {

@@ -48,7 +48,17 @@ function(wsnerf_test name)
   gtest_discover_tests(${name}
       DISCOVERY_MODE PRE_TEST
       DISCOVERY_TIMEOUT 60
-      PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT})
+      PROPERTIES TIMEOUT ${ARG_TIMEOUT})
+  # The labels are set by a script that ctest includes after the discovered tests: CMake 3.25's
+  # PRE_TEST discovery splits every property value at ';', so a second label passed through
+  # PROPERTIES would become a property name of its own. The discovery script leaves the test
+  # names in ${name}_TESTS.
+  set(labels_script "${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake")
+  file(WRITE "${labels_script}"
+       "if(${name}_TESTS)\n"
+       "  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${ARG_LABELS}\")\n"
+       "endif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${labels_script}")
 endfunction()
 
 # wsnerf_benchmark(NAME SOURCES ... DEPS ...): a Google Benchmark program (not a test).

@@ -1,14 +1,16 @@
 #pragma once
-// Helpers for tests only: where the shared reference data is, and scratch folders.
+// Helpers for tests only: where the shared reference data is, scratch folders, running the
+// `wsnerf` program of an end-to-end test.
 
-#include <sys/wait.h>
+#include <unistd.h>
 
-#include <array>
-#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <unistd.h>
+#include <fstream>
+#include <sstream>
 #include <string>
+
+#include "core/process.h"
 
 namespace wsnerf::testing {
 
@@ -36,21 +38,29 @@ inline std::string MakeTempDir(const std::string& name) {
 }
 
 struct CommandResult {
-  int exit_code = -1;  // -1 when the command did not exit normally
+  int exit_code = -1;  // 128 + N when signal N killed it (core/process.h)
   std::string output;  // stdout and stderr together
 };
 
 // Runs a shell command line and captures its output (for end-to-end tests of `wsnerf`).
 inline CommandResult RunCommand(const std::string& command_line) {
-  CommandResult result;
-  FILE* pipe = popen((command_line + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return result;
-  std::array<char, 4096> buffer{};
-  size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.output.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return result;
+  ProcessResult r = RunCommandCapture(command_line, StderrTo::kOutput);
+  return {r.exit_code, std::move(r.output)};
+}
+
+#ifdef WSNERF_EXE
+// `wsnerf ARGS` with the binary this test target was built against.
+inline CommandResult Wsnerf(const std::string& args) {
+  return RunCommand(std::string(WSNERF_EXE) + " " + args);
+}
+#endif
+
+// A whole file as bytes ("" when it cannot be read: the caller's expectation then fails).
+inline std::string ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
 }
 
 }  // namespace wsnerf::testing

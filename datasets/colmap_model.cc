@@ -274,6 +274,121 @@ void Put(std::string* out, const T& v) {
   out->append(reinterpret_cast<const char*>(&v), sizeof(T));
 }
 
+// --- Writers: COLMAP's own file layouts, so that its tools read what we write. Every camera
+// is checked before any file is written.
+void CheckCamerasToWrite(const ColmapModel& model) {
+  for (const auto& [id, c] : model.cameras) {
+    const ModelInfo* m = FindModelByName(c.model);
+    WSNERF_USER_CHECK(m != nullptr, "COLMAP writer: unsupported camera model ", c.model);
+    WSNERF_USER_CHECK(static_cast<int>(c.params.size()) == m->num_params, "COLMAP writer: camera ",
+                      id, " has ", c.params.size(), " parameters, ", c.model, " needs ",
+                      m->num_params);
+  }
+}
+
+std::string CamerasBin(const ColmapModel& model) {
+  std::string cams;
+  Put<uint64_t>(&cams, model.cameras.size());
+  for (const auto& [id, c] : model.cameras) {
+    Put<uint32_t>(&cams, id);
+    Put<int32_t>(&cams, FindModelByName(c.model)->id);
+    Put<uint64_t>(&cams, c.width);
+    Put<uint64_t>(&cams, c.height);
+    for (double p : c.params) Put<double>(&cams, p);
+  }
+  return cams;
+}
+
+std::string ImagesBin(const ColmapModel& model) {
+  std::string ims;
+  Put<uint64_t>(&ims, model.images.size());
+  for (const auto& [id, im] : model.images) {
+    Put<uint32_t>(&ims, id);
+    const Eigen::Quaterniond& q = im.camera_from_world_q;
+    for (double v : {q.w(), q.x(), q.y(), q.z()}) Put<double>(&ims, v);
+    for (int k = 0; k < 3; ++k) Put<double>(&ims, im.camera_from_world_t[k]);
+    Put<uint32_t>(&ims, im.camera_id);
+    ims.append(im.name);
+    ims.push_back('\0');
+    Put<uint64_t>(&ims, im.points2d.size());
+    for (size_t k = 0; k < im.points2d.size(); ++k) {
+      Put<double>(&ims, im.points2d[k].x());
+      Put<double>(&ims, im.points2d[k].y());
+      Put<int64_t>(&ims, k < im.point3d_ids.size() ? im.point3d_ids[k] : -1);
+    }
+  }
+  return ims;
+}
+
+std::string PointsBin(const ColmapModel& model) {
+  std::string pts;
+  Put<uint64_t>(&pts, model.points3d.size());
+  for (const auto& [id, p] : model.points3d) {
+    Put<uint64_t>(&pts, id);
+    for (int k = 0; k < 3; ++k) Put<double>(&pts, p.xyz[k]);
+    for (int k = 0; k < 3; ++k) Put<uint8_t>(&pts, p.rgb[k]);
+    Put<double>(&pts, p.error);
+    Put<uint64_t>(&pts, p.track.size());
+    for (const auto& [image_id, idx] : p.track) {
+      Put<uint32_t>(&pts, image_id);
+      Put<uint32_t>(&pts, idx);
+    }
+  }
+  return pts;
+}
+
+// 17 significant digits: a text model reads back to the same doubles as a binary one.
+std::string CamerasTxt(const ColmapModel& model) {
+  std::ostringstream cams;
+  cams << std::setprecision(17);
+  cams << "# Camera list with one line of data per camera:\n"
+       << "#   CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]\n"
+       << "# Number of cameras: " << model.cameras.size() << "\n";
+  for (const auto& [id, c] : model.cameras) {
+    cams << id << " " << c.model << " " << c.width << " " << c.height;
+    for (double p : c.params) cams << " " << p;
+    cams << "\n";
+  }
+  return cams.str();
+}
+
+std::string ImagesTxt(const ColmapModel& model) {
+  std::ostringstream ims;
+  ims << std::setprecision(17);
+  ims << "# Image list with two lines of data per image:\n"
+      << "#   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME\n"
+      << "#   POINTS2D[] as (X, Y, POINT3D_ID)\n"
+      << "# Number of images: " << model.images.size() << "\n";
+  for (const auto& [id, im] : model.images) {
+    const Eigen::Quaterniond& q = im.camera_from_world_q;
+    ims << id << " " << q.w() << " " << q.x() << " " << q.y() << " " << q.z() << " "
+        << im.camera_from_world_t.x() << " " << im.camera_from_world_t.y() << " "
+        << im.camera_from_world_t.z() << " " << im.camera_id << " " << im.name << "\n";
+    for (size_t k = 0; k < im.points2d.size(); ++k) {
+      if (k) ims << " ";
+      ims << im.points2d[k].x() << " " << im.points2d[k].y() << " "
+          << (k < im.point3d_ids.size() ? im.point3d_ids[k] : -1);
+    }
+    ims << "\n";
+  }
+  return ims.str();
+}
+
+std::string PointsTxt(const ColmapModel& model) {
+  std::ostringstream pts;
+  pts << std::setprecision(17);
+  pts << "# 3D point list with one line of data per point:\n"
+      << "#   POINT3D_ID, X, Y, Z, R, G, B, ERROR, TRACK[] as (IMAGE_ID, POINT2D_IDX)\n"
+      << "# Number of points: " << model.points3d.size() << "\n";
+  for (const auto& [id, p] : model.points3d) {
+    pts << id << " " << p.xyz.x() << " " << p.xyz.y() << " " << p.xyz.z() << " " << int(p.rgb[0])
+        << " " << int(p.rgb[1]) << " " << int(p.rgb[2]) << " " << p.error;
+    for (const auto& [image_id, idx] : p.track) pts << " " << image_id << " " << idx;
+    pts << "\n";
+  }
+  return pts.str();
+}
+
 }  // namespace
 
 ColmapModel ReadColmapModel(const std::string& dir) {
@@ -314,95 +429,16 @@ ColmapModel ReadColmapModel(const std::string& dir) {
 
 void WriteColmapModel(const std::string& dir, const ColmapModel& model, bool binary) {
   CreateDirectories(dir);
-  for (const auto& [id, c] : model.cameras) {
-    const ModelInfo* m = FindModelByName(c.model);
-    WSNERF_USER_CHECK(m != nullptr, "COLMAP writer: unsupported camera model ", c.model);
-    WSNERF_USER_CHECK(static_cast<int>(c.params.size()) == m->num_params, "COLMAP writer: camera ",
-                      id, " has ", c.params.size(), " parameters, ", c.model, " needs ", m->num_params);
-  }
+  CheckCamerasToWrite(model);
   if (binary) {
-    std::string cams, ims, pts;
-    Put<uint64_t>(&cams, model.cameras.size());
-    for (const auto& [id, c] : model.cameras) {
-      Put<uint32_t>(&cams, id);
-      Put<int32_t>(&cams, FindModelByName(c.model)->id);
-      Put<uint64_t>(&cams, c.width);
-      Put<uint64_t>(&cams, c.height);
-      for (double p : c.params) Put<double>(&cams, p);
-    }
-    Put<uint64_t>(&ims, model.images.size());
-    for (const auto& [id, im] : model.images) {
-      Put<uint32_t>(&ims, id);
-      const Eigen::Quaterniond& q = im.camera_from_world_q;
-      for (double v : {q.w(), q.x(), q.y(), q.z()}) Put<double>(&ims, v);
-      for (int k = 0; k < 3; ++k) Put<double>(&ims, im.camera_from_world_t[k]);
-      Put<uint32_t>(&ims, im.camera_id);
-      ims.append(im.name);
-      ims.push_back('\0');
-      Put<uint64_t>(&ims, im.points2d.size());
-      for (size_t k = 0; k < im.points2d.size(); ++k) {
-        Put<double>(&ims, im.points2d[k].x());
-        Put<double>(&ims, im.points2d[k].y());
-        Put<int64_t>(&ims, k < im.point3d_ids.size() ? im.point3d_ids[k] : -1);
-      }
-    }
-    Put<uint64_t>(&pts, model.points3d.size());
-    for (const auto& [id, p] : model.points3d) {
-      Put<uint64_t>(&pts, id);
-      for (int k = 0; k < 3; ++k) Put<double>(&pts, p.xyz[k]);
-      for (int k = 0; k < 3; ++k) Put<uint8_t>(&pts, p.rgb[k]);
-      Put<double>(&pts, p.error);
-      Put<uint64_t>(&pts, p.track.size());
-      for (const auto& [image_id, idx] : p.track) {
-        Put<uint32_t>(&pts, image_id);
-        Put<uint32_t>(&pts, idx);
-      }
-    }
-    WriteFileAtomic(dir + "/cameras.bin", cams);
-    WriteFileAtomic(dir + "/images.bin", ims);
-    WriteFileAtomic(dir + "/points3D.bin", pts);
-    return;
+    WriteFileAtomic(dir + "/cameras.bin", CamerasBin(model));
+    WriteFileAtomic(dir + "/images.bin", ImagesBin(model));
+    WriteFileAtomic(dir + "/points3D.bin", PointsBin(model));
+  } else {
+    WriteFileAtomic(dir + "/cameras.txt", CamerasTxt(model));
+    WriteFileAtomic(dir + "/images.txt", ImagesTxt(model));
+    WriteFileAtomic(dir + "/points3D.txt", PointsTxt(model));
   }
-  std::ostringstream cams, ims, pts;
-  cams << std::setprecision(17);
-  ims << std::setprecision(17);
-  pts << std::setprecision(17);
-  cams << "# Camera list with one line of data per camera:\n"
-       << "#   CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]\n"
-       << "# Number of cameras: " << model.cameras.size() << "\n";
-  for (const auto& [id, c] : model.cameras) {
-    cams << id << " " << c.model << " " << c.width << " " << c.height;
-    for (double p : c.params) cams << " " << p;
-    cams << "\n";
-  }
-  ims << "# Image list with two lines of data per image:\n"
-      << "#   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME\n"
-      << "#   POINTS2D[] as (X, Y, POINT3D_ID)\n"
-      << "# Number of images: " << model.images.size() << "\n";
-  for (const auto& [id, im] : model.images) {
-    const Eigen::Quaterniond& q = im.camera_from_world_q;
-    ims << id << " " << q.w() << " " << q.x() << " " << q.y() << " " << q.z() << " "
-        << im.camera_from_world_t.x() << " " << im.camera_from_world_t.y() << " "
-        << im.camera_from_world_t.z() << " " << im.camera_id << " " << im.name << "\n";
-    for (size_t k = 0; k < im.points2d.size(); ++k) {
-      if (k) ims << " ";
-      ims << im.points2d[k].x() << " " << im.points2d[k].y() << " "
-          << (k < im.point3d_ids.size() ? im.point3d_ids[k] : -1);
-    }
-    ims << "\n";
-  }
-  pts << "# 3D point list with one line of data per point:\n"
-      << "#   POINT3D_ID, X, Y, Z, R, G, B, ERROR, TRACK[] as (IMAGE_ID, POINT2D_IDX)\n"
-      << "# Number of points: " << model.points3d.size() << "\n";
-  for (const auto& [id, p] : model.points3d) {
-    pts << id << " " << p.xyz.x() << " " << p.xyz.y() << " " << p.xyz.z() << " " << int(p.rgb[0])
-        << " " << int(p.rgb[1]) << " " << int(p.rgb[2]) << " " << p.error;
-    for (const auto& [image_id, idx] : p.track) pts << " " << image_id << " " << idx;
-    pts << "\n";
-  }
-  WriteFileAtomic(dir + "/cameras.txt", cams.str());
-  WriteFileAtomic(dir + "/images.txt", ims.str());
-  WriteFileAtomic(dir + "/points3D.txt", pts.str());
 }
 
 Camera ColmapImageCamera(const ColmapModel& model, const ColmapImage& image) {

@@ -159,172 +159,214 @@ void SetBounds(Scene* scene, const std::vector<double>& near, const std::vector<
 }
 
 // --- BlurRF -------------------------------------------------------------------------------
-Scene ReadBlurRf(const std::string& dir, const SceneReadOptions& options) {
-  const fs::path root(dir);
-  std::vector<ImageFileEntry> blur = ListImageFiles((root / "blur").string());
-  WSNERF_FILE_CHECK(!blur.empty(), (root / "blur").string(), "no images");
-  std::vector<ImageFileEntry> nv;
-  const bool has_nv = IsDir(root / "nv");
-  if (has_nv) nv = ListImageFiles((root / "nv").string());
+// The image files of a BlurRF scene: blurry training views in blur/, sharp test views in nv/
+// (absent in some real scenes), one stem per view across both.
+struct BlurRfImages {
+  std::vector<ImageFileEntry> blur, nv;
+  bool has_nv = false;
   std::map<std::string, std::string> by_stem;  // stem -> path
   std::set<std::string> nv_stems;
-  for (const ImageFileEntry& e : blur) by_stem[e.stem] = e.path;
-  for (const ImageFileEntry& e : nv) {
-    WSNERF_FILE_CHECK(by_stem.count(e.stem) == 0, e.path, "stem '", e.stem,
-                      "' appears in both blur/ and nv/");
-    by_stem[e.stem] = e.path;
-    nv_stems.insert(e.stem);
-  }
+};
 
-  PoseSource source = options.pose_source;
+BlurRfImages ListBlurRfImages(const fs::path& root) {
+  BlurRfImages images;
+  images.blur = ListImageFiles((root / "blur").string());
+  WSNERF_FILE_CHECK(!images.blur.empty(), (root / "blur").string(), "no images");
+  images.has_nv = IsDir(root / "nv");
+  if (images.has_nv) images.nv = ListImageFiles((root / "nv").string());
+  for (const ImageFileEntry& e : images.blur) images.by_stem[e.stem] = e.path;
+  for (const ImageFileEntry& e : images.nv) {
+    WSNERF_FILE_CHECK(images.by_stem.count(e.stem) == 0, e.path, "stem '", e.stem,
+                      "' appears in both blur/ and nv/");
+    images.by_stem[e.stem] = e.path;
+    images.nv_stems.insert(e.stem);
+  }
+  return images;
+}
+
+// kAuto resolves to the first pose file present: poses_bounds.npy, transforms.json, a COLMAP
+// model (kAuto again when there is none). A poses_bounds.npy whose rows do not match the images
+// yields to a transforms.json beside it: its frames name their images, where rows can only be
+// paired with images by order.
+PoseSource ChooseBlurRfPoseSource(const fs::path& root, PoseSource requested, size_t num_images,
+                                  const std::string& sparse) {
+  if (requested != PoseSource::kAuto) return requested;
   const bool has_pb = IsFile(root / "poses_bounds.npy");
   const bool has_tj = IsFile(root / "transforms.json");
-  const std::string sparse = ColmapSparseDir(dir);
-  TransformsFile tj;
-  bool tj_read = false;
-  if (source == PoseSource::kAuto) {
-    if (has_pb) {
-      PosesBoundsFile pb = ReadPosesBounds((root / "poses_bounds.npy").string());
-      source = (pb.cameras.size() == by_stem.size() || !has_tj) ? PoseSource::kPosesBounds
-                                                                 : PoseSource::kTransformsJson;
-    } else if (has_tj) {
-      source = PoseSource::kTransformsJson;
-    } else if (!sparse.empty()) {
-      source = PoseSource::kColmap;
-    }
+  if (has_pb) {
+    PosesBoundsFile pb = ReadPosesBounds((root / "poses_bounds.npy").string());
+    return (pb.cameras.size() == num_images || !has_tj) ? PoseSource::kPosesBounds
+                                                        : PoseSource::kTransformsJson;
   }
-  if (source == PoseSource::kTransformsJson) {
-    tj = ReadTransformsJson((root / "transforms.json").string());
-    tj_read = true;
-  }
-  Scene scene;
-  scene.root = fs::absolute(root).lexically_normal().string();
-  scene.name = fs::absolute(root).lexically_normal().filename().string();
-  scene.hold = ResolveHold(dir, options, tj_read ? tj.llffhold : -1);
+  if (has_tj) return PoseSource::kTransformsJson;
+  if (!sparse.empty()) return PoseSource::kColmap;
+  return PoseSource::kAuto;
+}
 
-  switch (source) {
-    case PoseSource::kPosesBounds: {
-      const std::string path = (root / "poses_bounds.npy").string();
-      PosesBoundsFile pb = ReadPosesBounds(path);
-      std::vector<std::string> stems;
-      for (const auto& [stem, p] : by_stem) stems.push_back(stem);
-      if (pb.cameras.size() != stems.size()) {
-        // Test images may be absent (no nv/): rebuild the name list from the hold rule.
-        WSNERF_FILE_CHECK(!has_nv || nv.empty(), path, pb.cameras.size(), " rows but ",
-                          stems.size(), " images in blur/ and nv/");
-        std::vector<std::string> full;
-        size_t b = 0;
-        const size_t width = blur.front().stem.size();
-        for (size_t i = 0; i < pb.cameras.size(); ++i) {
-          if (IsHoldTestIndex(static_cast<int>(i), scene.hold)) {
-            std::string s = std::to_string(i);
-            full.push_back(std::string(width > s.size() ? width - s.size() : 0, '0') + s);
-          } else {
-            WSNERF_FILE_CHECK(b < blur.size(), path, pb.cameras.size(), " rows but only ",
-                              blur.size(), " blurry views for hold=", scene.hold);
-            full.push_back(blur[b++].stem);
-          }
-        }
-        WSNERF_FILE_CHECK(b == blur.size(), path, pb.cameras.size(), " rows do not match ",
-                          blur.size(), " blurry views for hold=", scene.hold);
-        stems = full;
-      }
-      for (size_t i = 0; i < stems.size(); ++i) {
-        View v;
-        v.name = stems[i];
-        auto it = by_stem.find(stems[i]);
-        v.image_path = it == by_stem.end() ? "" : it->second;
-        v.camera = pb.cameras[i];
-        scene.views.push_back(v);
-      }
-      SetBounds(&scene, pb.near, pb.far);
-      break;
-    }
-    case PoseSource::kTransformsJson: {
-      const std::string path = (root / "transforms.json").string();
-      std::vector<TransformsFrame> frames = tj.frames;
-      std::sort(frames.begin(), frames.end(), [](const TransformsFrame& a, const TransformsFrame& b) {
-        return Stem(a.file_path) < Stem(b.file_path);
-      });
-      std::set<std::string> covered;
-      for (const TransformsFrame& f : frames) {
-        View v;
-        v.name = Stem(f.file_path);
-        auto it = by_stem.find(v.name);
-        v.image_path = it == by_stem.end() ? "" : it->second;
-        v.camera = f.camera;
-        covered.insert(v.name);
-        scene.views.push_back(v);
-      }
-      for (const auto& [stem, p] : by_stem) {
-        WSNERF_FILE_CHECK(covered.count(stem), path, "no frame for image ", p);
-      }
-      if (tj.near > 0 && tj.far > tj.near) {
-        scene.near = tj.near;
-        scene.far = tj.far;
-      }
-      break;
-    }
-    case PoseSource::kColmap: {
-      WSNERF_FILE_CHECK(!sparse.empty(), dir, "no sparse/0 COLMAP model");
-      double near, far;
-      std::map<std::string, Camera> cams = ColmapCamerasByStem(sparse, &near, &far);
-      std::vector<std::string> missing;
-      for (const auto& [stem, p] : by_stem) {
-        auto it = cams.find(stem);
-        if (it == cams.end()) {
-          missing.push_back(stem);
-          continue;
-        }
-        View v;
-        v.name = stem;
-        v.image_path = p;
-        v.camera = it->second;
-        scene.views.push_back(v);
-      }
-      if (!missing.empty()) {
-        std::string list;
-        for (const std::string& m : missing) list += (list.empty() ? "" : ", ") + m;
-        WSNERF_FILE_CHECK(false, sparse, missing.size(), " view(s) not registered in the model: ", list);
-      }
-      scene.near = near;
-      scene.far = far;
-      break;
-    }
-    case PoseSource::kAuto: {
-      WSNERF_FILE_CHECK(!options.require_poses, dir,
-                        "BlurRF scene without poses: expected poses_bounds.npy, transforms.json or "
-                        "sparse/0 (run `wsnerf colmap --scene ", dir, "`)");
-      Camera base = DefaultCamera(by_stem.begin()->second);
-      for (const auto& [stem, p] : by_stem) {
-        View v;
-        v.name = stem;
-        v.image_path = p;
-        v.camera = base;
-        scene.views.push_back(v);
-      }
-      scene.near = 0.1;
-      scene.far = 100.0;
-      break;
+// The view names of the rows of a poses_bounds.npy that also covers test views whose images are
+// absent (no nv/): the hold rule says which rows those are, named by their index zero-padded to
+// the width of the blurry stems; the other rows take the blurry stems in order.
+std::vector<std::string> StemsFromHoldRule(const std::string& path, size_t rows,
+                                           const std::vector<ImageFileEntry>& blur, int hold) {
+  std::vector<std::string> full;
+  size_t b = 0;
+  const size_t width = blur.front().stem.size();
+  for (size_t i = 0; i < rows; ++i) {
+    if (IsHoldTestIndex(static_cast<int>(i), hold)) {
+      std::string s = std::to_string(i);
+      full.push_back(std::string(width > s.size() ? width - s.size() : 0, '0') + s);
+    } else {
+      WSNERF_FILE_CHECK(b < blur.size(), path, rows, " rows but only ", blur.size(),
+                        " blurry views for hold=", hold);
+      full.push_back(blur[b++].stem);
     }
   }
-  ApplyHoldSplit(&scene, scene.hold);
-  // Blurry views must be training views and nv/ views test views.
+  WSNERF_FILE_CHECK(b == blur.size(), path, rows, " rows do not match ", blur.size(),
+                    " blurry views for hold=", hold);
+  return full;
+}
+
+void AddPosesBoundsViews(const fs::path& root, const BlurRfImages& images, Scene* scene) {
+  const std::string path = (root / "poses_bounds.npy").string();
+  PosesBoundsFile pb = ReadPosesBounds(path);
+  std::vector<std::string> stems;
+  for (const auto& [stem, p] : images.by_stem) stems.push_back(stem);
+  if (pb.cameras.size() != stems.size()) {
+    WSNERF_FILE_CHECK(!images.has_nv || images.nv.empty(), path, pb.cameras.size(), " rows but ",
+                      stems.size(), " images in blur/ and nv/");
+    stems = StemsFromHoldRule(path, pb.cameras.size(), images.blur, scene->hold);
+  }
+  for (size_t i = 0; i < stems.size(); ++i) {
+    View v;
+    v.name = stems[i];
+    auto it = images.by_stem.find(stems[i]);
+    v.image_path = it == images.by_stem.end() ? "" : it->second;
+    v.camera = pb.cameras[i];
+    scene->views.push_back(v);
+  }
+  SetBounds(scene, pb.near, pb.far);
+}
+
+void AddTransformsViews(const fs::path& root, const BlurRfImages& images, const TransformsFile& tj,
+                        Scene* scene) {
+  const std::string path = (root / "transforms.json").string();
+  std::vector<TransformsFrame> frames = tj.frames;
+  std::sort(frames.begin(), frames.end(), [](const TransformsFrame& a, const TransformsFrame& b) {
+    return Stem(a.file_path) < Stem(b.file_path);
+  });
+  std::set<std::string> covered;
+  for (const TransformsFrame& f : frames) {
+    View v;
+    v.name = Stem(f.file_path);
+    auto it = images.by_stem.find(v.name);
+    v.image_path = it == images.by_stem.end() ? "" : it->second;
+    v.camera = f.camera;
+    covered.insert(v.name);
+    scene->views.push_back(v);
+  }
+  for (const auto& [stem, p] : images.by_stem) {
+    WSNERF_FILE_CHECK(covered.count(stem), path, "no frame for image ", p);
+  }
+  if (tj.near > 0 && tj.far > tj.near) {
+    scene->near = tj.near;
+    scene->far = tj.far;
+  }
+}
+
+// Every image needs a registered pose: a view left out would silently shift the hold split.
+void AddColmapViews(const std::string& dir, const std::string& sparse, const BlurRfImages& images,
+                    Scene* scene) {
+  WSNERF_FILE_CHECK(!sparse.empty(), dir, "no sparse/0 COLMAP model");
+  double near, far;
+  std::map<std::string, Camera> cams = ColmapCamerasByStem(sparse, &near, &far);
+  std::vector<std::string> missing;
+  for (const auto& [stem, p] : images.by_stem) {
+    auto it = cams.find(stem);
+    if (it == cams.end()) {
+      missing.push_back(stem);
+      continue;
+    }
+    View v;
+    v.name = stem;
+    v.image_path = p;
+    v.camera = it->second;
+    scene->views.push_back(v);
+  }
+  if (!missing.empty()) {
+    std::string list;
+    for (const std::string& m : missing) list += (list.empty() ? "" : ", ") + m;
+    WSNERF_FILE_CHECK(false, sparse, missing.size(),
+                      " view(s) not registered in the model: ", list);
+  }
+  scene->near = near;
+  scene->far = far;
+}
+
+// A scene read before `wsnerf colmap` has run on it (options.require_poses false): every view
+// gets one guessed camera from the first image's size.
+void AddUnposedViews(const std::string& dir, const SceneReadOptions& options,
+                     const BlurRfImages& images, Scene* scene) {
+  WSNERF_FILE_CHECK(!options.require_poses, dir,
+                    "BlurRF scene without poses: expected poses_bounds.npy, transforms.json or "
+                    "sparse/0 (run `wsnerf colmap --scene ", dir, "`)");
+  Camera base = DefaultCamera(images.by_stem.begin()->second);
+  for (const auto& [stem, p] : images.by_stem) {
+    View v;
+    v.name = stem;
+    v.image_path = p;
+    v.camera = base;
+    scene->views.push_back(v);
+  }
+  scene->near = 0.1;
+  scene->far = 100.0;
+}
+
+// The folders must agree with the hold split: blurry views are training views and nv/ views
+// test views.
+void CheckBlurRfRoles(const std::string& dir, const BlurRfImages& images, const Scene& scene) {
   std::set<std::string> blur_stems;
-  for (const ImageFileEntry& e : blur) blur_stems.insert(e.stem);
+  for (const ImageFileEntry& e : images.blur) blur_stems.insert(e.stem);
   for (const View& v : scene.views) {
     if (v.role == ViewRole::kTest && blur_stems.count(v.name)) {
-      throw FileError(by_stem[v.name], "blurry view lies on a test index of hold=" +
-                                           std::to_string(scene.hold) + " (expected it in nv/)");
+      throw FileError(images.by_stem.at(v.name),
+                      "blurry view lies on a test index of hold=" + std::to_string(scene.hold) +
+                          " (expected it in nv/)");
     }
-    if (v.role == ViewRole::kTrain && nv_stems.count(v.name)) {
-      throw FileError(by_stem[v.name], "sharp nv/ view lies on a training index of hold=" +
-                                           std::to_string(scene.hold));
+    if (v.role == ViewRole::kTrain && images.nv_stems.count(v.name)) {
+      throw FileError(
+          images.by_stem.at(v.name),
+          "sharp nv/ view lies on a training index of hold=" + std::to_string(scene.hold));
     }
     if (v.role == ViewRole::kTrain && v.image_path.empty()) {
       throw FileError(dir, "training view '" + v.name + "' has no image in blur/");
     }
   }
+}
+
+Scene ReadBlurRf(const std::string& dir, const SceneReadOptions& options) {
+  const fs::path root(dir);
+  const BlurRfImages images = ListBlurRfImages(root);
+  const std::string sparse = ColmapSparseDir(dir);
+  const PoseSource source =
+      ChooseBlurRfPoseSource(root, options.pose_source, images.by_stem.size(), sparse);
+  // Read before the hold is resolved: transforms.json may carry it (llffhold).
+  TransformsFile tj;
+  if (source == PoseSource::kTransformsJson) {
+    tj = ReadTransformsJson((root / "transforms.json").string());
+  }
+  Scene scene;
+  scene.root = fs::absolute(root).lexically_normal().string();
+  scene.name = fs::absolute(root).lexically_normal().filename().string();
+  scene.hold = ResolveHold(dir, options, source == PoseSource::kTransformsJson ? tj.llffhold : -1);
+
+  switch (source) {
+    case PoseSource::kPosesBounds: AddPosesBoundsViews(root, images, &scene); break;
+    case PoseSource::kTransformsJson: AddTransformsViews(root, images, tj, &scene); break;
+    case PoseSource::kColmap: AddColmapViews(dir, sparse, images, &scene); break;
+    case PoseSource::kAuto: AddUnposedViews(dir, options, images, &scene); break;
+  }
+  ApplyHoldSplit(&scene, scene.hold);
+  CheckBlurRfRoles(dir, images, scene);
   FillSharpPaths(dir, &scene);
   return scene;
 }

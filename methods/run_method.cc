@@ -16,6 +16,7 @@
 #include "datasets/scene_io.h"
 #include "methods/method_registry.h"
 #include "methods/presets.h"
+#include "metrics/evaluate_renders.h"
 #include "metrics/protocol.h"
 #include "ws_nerf/mixed_precision.h"
 #include "ws_nerf/trainer.h"
@@ -51,7 +52,20 @@ TrainerOptions OptionsFromConfig(const Json& config, const std::string& context)
   return ReadCheckedTrainerOptions(config.at("trainer"), context);
 }
 
-Image ReadSrgbImage(const std::string& path) { return ToSrgb(ReadImage(path)); }
+// Renders every test view at its given pose into <dir>/renders/test/<view>.png.
+std::vector<RenderedView> RenderTestViews(Trainer& trainer, const Scene& scene,
+                                          const std::string& dir) {
+  const fs::path render_dir = fs::path(dir) / "renders" / "test";
+  CreateDirectories(render_dir.string());
+  std::vector<RenderedView> rendered;
+  for (int v : scene.TestIndices()) {
+    const View& view = scene.views[v];
+    const std::string out = (render_dir / (view.name + ".png")).string();
+    WriteImage(out, trainer.RenderViewSrgb(v));
+    rendered.push_back({view.name, out, scene.ResolvePath(view.image_path)});
+  }
+  return rendered;
+}
 
 }  // namespace
 
@@ -140,6 +154,69 @@ int64_t PeakMemoryBytes() {
   return static_cast<int64_t>(usage.ru_maxrss) * 1024;
 }
 
+// What trained: steps, losses, the blur model and every setting a reader needs to compare runs.
+Json TrainingRecord(const TrainSummary& summary, const TrainerOptions& used) {
+  auto finite_or_null = [](double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); };
+  return {{"iterations", summary.steps},
+          {"resumed_from", summary.resumed_from},
+          {"first_loss", summary.first_loss},
+          {"last_loss", summary.last_loss},
+          {"first_probe_psnr", finite_or_null(summary.first_probe_psnr)},
+          {"last_probe_psnr", finite_or_null(summary.last_probe_psnr)},
+          {"rays_per_iteration", used.sampler.RaysPerBatch() * used.RaysPerPixel()},
+          {"virtual_cameras", used.blur_model ? used.trajectory.num_virtual_cameras : 1},
+          {"blur_kernel", BlurKernelName(used.blur_kernel)},
+          {"kernel_points", used.blur_kernel == BlurKernel::kNone ? 0 : used.kernel.num_points},
+          {"precision", PrecisionJson(used.field.precision, used.device)},
+          {"learning_rates",
+           {{"mlp", {used.lr_mlp_init, used.lr_mlp_final}},
+            {"grid", {used.lr_grid_init, used.lr_grid_final}},
+            {"pose", {used.lr_pose_init, used.lr_pose_final}},
+            {"schedule", "exponential"}}},
+          {"near", used.render.near},
+          {"far", used.render.far},
+          {"contraction",
+           {{"type", used.field.contraction.type},
+            {"center", used.field.contraction.center},
+            {"half_extent", used.field.contraction.half_extent}}}};
+}
+
+// A folder that holds another configuration is never silently mixed with this one: it is moved
+// into superseded/ (--supersede) or discarded (--overwrite), or the run stops.
+void PrepareRunFolder(const RunRequest& request, const std::string& dir, const std::string& hash) {
+  if (!fs::exists(ConfigPath(dir))) return;
+  std::string existing;
+  try {
+    existing = ReadJsonFile(ConfigPath(dir)).value("config_hash", std::string());
+  } catch (const std::exception&) {
+  }
+  if (existing == hash) return;
+  WSNERF_USER_CHECK(request.overwrite || request.supersede, dir,
+                    ": holds a run with a different config (hash ", existing.substr(0, 12),
+                    " vs ", hash.substr(0, 12), "); choose another --out, pass --supersede "
+                    "to move it into superseded/ or --overwrite to discard it");
+  fs::path keep;
+  if (!request.overwrite) {
+    const std::string name = existing.empty() ? std::string("unknown") : existing.substr(0, 12);
+    keep = fs::path(dir) / kSupersededFolder / name;
+    for (int k = 2; fs::exists(keep); ++k) {
+      keep = fs::path(dir) / kSupersededFolder / (name + "-" + std::to_string(k));
+    }
+    fs::create_directories(keep);
+    LogInfo("{}: holds a run of another config (hash {}); moved to {}", dir, name, keep.string());
+  }
+  for (const char* name : {"checkpoints", "renders", "telemetry.jsonl", "results.json", "log.txt",
+                           "config.json"}) {
+    const fs::path path = fs::path(dir) / name;
+    if (!fs::exists(path)) continue;
+    if (keep.empty()) {
+      fs::remove_all(path);
+    } else {
+      fs::rename(path, keep / name);  // same file system: atomic, nothing copied
+    }
+  }
+}
+
 RunOutcome RunMethod(const RunRequest& request) {
   Json config = ResolveRunConfig(request);
   const std::string hash = ConfigHash(config);
@@ -152,41 +229,7 @@ RunOutcome RunMethod(const RunRequest& request) {
     outcome.results = ReadJsonFile(outcome.results_path);
     return outcome;
   }
-  // A folder that holds another configuration is never silently mixed with this one.
-  if (fs::exists(ConfigPath(dir))) {
-    std::string existing;
-    try {
-      existing = ReadJsonFile(ConfigPath(dir)).value("config_hash", std::string());
-    } catch (const std::exception&) {
-    }
-    if (existing != hash) {
-      WSNERF_USER_CHECK(request.overwrite || request.supersede, dir,
-                        ": holds a run with a different config (hash ", existing.substr(0, 12),
-                        " vs ", hash.substr(0, 12), "); choose another --out, pass --supersede "
-                        "to move it into superseded/ or --overwrite to discard it");
-      fs::path keep;
-      if (!request.overwrite) {
-        const std::string name = existing.empty() ? std::string("unknown") : existing.substr(0, 12);
-        keep = fs::path(dir) / kSupersededFolder / name;
-        for (int k = 2; fs::exists(keep); ++k) {
-          keep = fs::path(dir) / kSupersededFolder / (name + "-" + std::to_string(k));
-        }
-        fs::create_directories(keep);
-        LogInfo("{}: holds a run of another config (hash {}); moved to {}", dir, name,
-                keep.string());
-      }
-      for (const char* name : {"checkpoints", "renders", "telemetry.jsonl", "results.json",
-                               "log.txt", "config.json"}) {
-        const fs::path path = fs::path(dir) / name;
-        if (!fs::exists(path)) continue;
-        if (keep.empty()) {
-          fs::remove_all(path);
-        } else {
-          fs::rename(path, keep / name);  // same file system: atomic, nothing copied
-        }
-      }
-    }
-  }
+  PrepareRunFolder(request, dir, hash);
   CreateDirectories(dir);
   WriteJsonFile(ConfigPath(dir), config);
   SetLogFile((fs::path(dir) / "log.txt").string());
@@ -215,40 +258,15 @@ RunOutcome RunMethod(const RunRequest& request) {
   // Test views: render, save as PNG, evaluate the saved files against the GT files.
   using Clock = std::chrono::steady_clock;
   const auto render_start = Clock::now();
-  const fs::path render_dir = fs::path(dir) / "renders" / "test";
-  CreateDirectories(render_dir.string());
-  std::vector<std::pair<std::string, std::string>> pairs;  // (render path, gt path)
-  std::vector<std::string> names;
-  for (int v : scene.TestIndices()) {
-    const View& view = scene.views[v];
-    const std::string out = (render_dir / (view.name + ".png")).string();
-    WriteImage(out, trainer.RenderViewSrgb(v));
-    pairs.emplace_back(out, scene.ResolvePath(view.image_path));
-    names.push_back(view.name);
-  }
+  const std::vector<RenderedView> rendered = RenderTestViews(trainer, scene, dir);
   const double render_seconds = std::chrono::duration<double>(Clock::now() - render_start).count();
 
   std::string protocol = config.at("protocol").get<std::string>();
   if (protocol == "auto") protocol = AllTestViewsHaveGt(scene) ? "blurrf" : "real";
-  const auto eval_start = Clock::now();
   MetricResources resources;
   resources.models_dir = context.models_dir;
-  MetricEvaluator evaluator(protocol, resources);
-  EvaluationSummary evaluation(evaluator);
-  Json render_sha = Json::object(), gt_sha = Json::object();
-  for (size_t i = 0; i < pairs.size(); ++i) {
-    Image pred = ReadSrgbImage(pairs[i].first);
-    render_sha[names[i]] = Sha256File(pairs[i].first);
-    if (evaluator.protocol().needs_reference) {
-      Image gt = ReadSrgbImage(pairs[i].second);
-      gt_sha[names[i]] = Sha256File(pairs[i].second);
-      evaluation.Add(names[i], evaluator.Evaluate(pred, &gt));
-    } else {
-      evaluation.Add(names[i], evaluator.Evaluate(pred, nullptr));
-    }
-  }
-  const double eval_seconds = std::chrono::duration<double>(Clock::now() - eval_start).count();
-  Json metrics = evaluation.ToJson();
+  const RenderEvaluation evaluation = EvaluateRenders(MetricEvaluator(protocol, resources), rendered);
+  const Json& metrics = evaluation.summary;
   Json weights = metrics.value("weights", Json::object());
   weights["controller"] = "none";
   MergeInto(&weights, hooks ? hooks->ResultsRecord() : Json::object());
@@ -268,31 +286,9 @@ RunOutcome RunMethod(const RunRequest& request) {
       {"metrics", metrics.value("metrics", Json::array())},
       {"mean", metrics.value("mean", Json::object())},
       {"per_image", metrics.value("per_image", Json::object())},
-      {"count", names.size()},
+      {"count", rendered.size()},
       {"weights", weights},
-      {"training",
-       {{"iterations", summary.steps},
-        {"resumed_from", summary.resumed_from},
-        {"first_loss", summary.first_loss},
-        {"last_loss", summary.last_loss},
-        {"first_probe_psnr", std::isfinite(summary.first_probe_psnr) ? Json(summary.first_probe_psnr) : Json(nullptr)},
-        {"last_probe_psnr", std::isfinite(summary.last_probe_psnr) ? Json(summary.last_probe_psnr) : Json(nullptr)},
-        {"rays_per_iteration", used.sampler.RaysPerBatch() * used.RaysPerPixel()},
-        {"virtual_cameras", used.blur_model ? used.trajectory.num_virtual_cameras : 1},
-        {"blur_kernel", BlurKernelName(used.blur_kernel)},
-        {"kernel_points",
-         used.blur_kernel == BlurKernel::kNone ? 0 : used.kernel.num_points},
-        {"precision", PrecisionJson(used.field.precision, used.device)},
-        {"learning_rates",
-         {{"mlp", {used.lr_mlp_init, used.lr_mlp_final}},
-          {"grid", {used.lr_grid_init, used.lr_grid_final}},
-          {"pose", {used.lr_pose_init, used.lr_pose_final}},
-          {"schedule", "exponential"}}},
-        {"near", used.render.near},
-        {"far", used.render.far},
-        {"contraction", {{"type", used.field.contraction.type},
-                         {"center", used.field.contraction.center},
-                         {"half_extent", used.field.contraction.half_extent}}}}},
+      {"training", TrainingRecord(summary, used)},
       {"timings",
        {{"train_seconds", summary.train_seconds},
         {"hook_seconds", summary.hook_seconds},
@@ -300,13 +296,13 @@ RunOutcome RunMethod(const RunRequest& request) {
         {"rays_per_second", summary.rays_per_second},
         {"rays_per_second_without_hooks", summary.rays_per_second_without_hooks},
         {"render_seconds", render_seconds},
-        {"eval_seconds", eval_seconds},
+        {"eval_seconds", evaluation.seconds},
         {"peak_memory_bytes", PeakMemoryBytes()}}},
       {"environment", environment},
       // Where the cameras came from: {"source": "given"}, or the estimated-pose folder's record
       // (datasets/colmap_scene.h: "colmap", views registered, ATE, cache key).
       {"poses", ReadPosesRecord(config.at("scene_dir").get<std::string>())},
-      {"sha256", {{"renders", render_sha}, {"gt", gt_sha}}},
+      {"sha256", {{"renders", evaluation.render_sha256}, {"gt", evaluation.gt_sha256}}},
       {"renders_dir", "renders/test"}};
   WriteJsonFile(outcome.results_path, results);  // last, atomically
   outcome.results = results;

@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "core/psnr.h"
 
 namespace wsnerf {
 
@@ -36,11 +37,6 @@ std::vector<double> ChannelSquaredErrors(const at::Tensor& pred, const at::Tenso
     }
   }
   return sse;
-}
-
-double PsnrFromMse(double mse, double data_range) {
-  if (mse == 0.0) return std::numeric_limits<double>::infinity();
-  return 10.0 * std::log10(data_range * data_range / mse);
 }
 
 }  // namespace

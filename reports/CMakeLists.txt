@@ -88,11 +88,10 @@ if(TARGET wsnerf_kill_resume_e2e_test)
 endif()
 
 # slurm_e2e_test: a real single-node Slurm (its own munged, slurmctld and slurmd in a temporary
-# folder, free ports) runs `bench --slurm`'s array and afterok tables job; the tables must equal
+# folder, free ports) runs `bench --slurm`'s array and afterany tables job; the tables must equal
 # a local run's (~1-1.5 min on 2 cores). Skipped with a message unless root with slurm-wlm and
-# munge installed. Label `slurm` (one label: wsnerf_test passes LABELS on as one property value,
-# and a second label would shift the properties after it): CI runs it (every label but `slow`);
-# `ctest -LE slurm` leaves it out, `ctest -L slurm` runs it alone.
+# munge installed. Label `slurm` only (not also e2e, so that `ctest -L e2e` stays local): CI runs
+# it (every label but `slow`); `ctest -LE slurm` leaves it out, `ctest -L slurm` runs it alone.
 wsnerf_test(wsnerf_slurm_e2e_test
   SOURCES slurm_e2e_test.cc
   DEPS wsnerf_core

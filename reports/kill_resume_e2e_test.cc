@@ -46,17 +46,8 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-testing::CommandResult Wsnerf(const std::string& args) {
-  return testing::RunCommand(std::string(WSNERF_EXE) + " " + args);
-}
-
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
+using testing::Wsnerf;
+using testing::ReadText;
 void WriteText(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   out << text;

@@ -89,7 +89,7 @@ TEST_F(MatrixTest, DryRunPlansAndSlurmScriptsCoverEveryJob) {
   EXPECT_NE(array.find("#SBATCH --array=0-7%16"), std::string::npos);
   EXPECT_NE(array.find("%A_%a.out"), std::string::npos);
   EXPECT_NE(array.find("--only-job \"$SLURM_ARRAY_TASK_ID\""), std::string::npos);
-  EXPECT_NE(ReadFileToString(submit).find("--dependency=afterok:${array}"), std::string::npos);
+  EXPECT_NE(ReadFileToString(submit).find("--dependency=afterany:${array}"), std::string::npos);
   // The aggregation job writes the tables, then (only if they succeeded) the HTML report.
   const std::string tables = ReadFileToString(dir_ + "/runs/m/slurm/tables.sbatch");
   const std::string runs = "'" + dir_ + "/runs/m'", out = "'" + dir_ + "/runs/m/tables'";

@@ -30,10 +30,7 @@
 namespace wsnerf {
 namespace {
 
-testing::CommandResult Wsnerf(const std::string& args) {
-  return testing::RunCommand(std::string(WSNERF_EXE) + " " + args);
-}
-
+using testing::Wsnerf;
 TEST(RegressE2eTest, TinyMatrixMatchesTheCommittedBaseline) {
   const std::string src = WSNERF_SOURCE_DIR;
   const std::string baseline = src + "/configs/baselines/tiny.json";

@@ -505,9 +505,12 @@ std::string WriteSlurmScripts(const MatrixSpec& spec, const std::string& matrix_
       fmt::format("{0} tables {1} --out {2} || exit $?\nexec {0} report {1} --out {2}\n",
                   ShellQuote(exe), ShellQuote((fs::path(runs) / spec.name).string()),
                   ShellQuote((fs::path(runs) / spec.name / "tables").string()));
+  // afterany, not afterok: one failed task (a scene COLMAP cannot register, a node lost) must
+  // not hold back the tables of every other job; the tables show it as a failed cell
+  // (failed.json) and list its error.
   std::string submit = "#!/bin/bash\nset -euo pipefail\ncd \"$(dirname \"$0\")\"\n"
                        "array=$(sbatch --parsable array.sbatch)\n"
-                       "sbatch --dependency=afterok:${array} tables.sbatch\n"
+                       "sbatch --dependency=afterany:${array} tables.sbatch\n"
                        "echo \"submitted array ${array} and its tables job\"\n";
   WriteFileAtomic((dir / "array.sbatch").string(), array);
   WriteFileAtomic((dir / "tables.sbatch").string(), tables);

@@ -2,7 +2,7 @@
 // own (munged, slurmctld and slurmd started by this test, everything in a temporary folder:
 // config, munge key and socket, state, spool, logs; ports picked free, so a system Slurm or a
 // second copy of this test is not disturbed) runs the submit.sh that `wsnerf bench --slurm`
-// writes: the array (one task per job, %A_%a logs) and the afterok tables job. The tables it
+// writes: the array (one task per job, %A_%a logs) and the afterany tables job. The tables it
 // renders must equal those of the same matrix run locally (`bench`, then `tables`), byte for
 // byte, and so must the renders. Every daemon started is stopped (and queued jobs cancelled)
 // also when the test fails; they also get SIGTERM should this process die (PR_SET_PDEATHSIG).
@@ -45,17 +45,8 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-testing::CommandResult Wsnerf(const std::string& args) {
-  return testing::RunCommand(std::string(WSNERF_EXE) + " " + args);
-}
-
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
+using testing::Wsnerf;
+using testing::ReadText;
 std::string Tail(const std::string& path, size_t chars = 3000) {
   const std::string text = ReadText(path);
   return "--- " + path + ":\n" + (text.size() > chars ? text.substr(text.size() - chars) : text);
@@ -238,7 +229,7 @@ class LocalSlurm {
   std::vector<pid_t> pids_;
 };
 
-TEST(SlurmE2eTest, ArrayAndAfterokTablesJobMatchALocalRun) {
+TEST(SlurmE2eTest, ArrayAndItsTablesJobMatchALocalRun) {
   if (getuid() != 0)
     GTEST_SKIP() << "needs root: this test runs its own munged, slurmctld and slurmd as root";
   std::string missing;
@@ -276,7 +267,7 @@ TEST(SlurmE2eTest, ArrayAndAfterokTablesJobMatchALocalRun) {
   ASSERT_TRUE(std::regex_search(r.output, m, std::regex("submitted array ([0-9]+)"))) << r.output;
   const std::string array = m[1];
 
-  // Until the queue is empty: the array, then the tables job that waited for it (afterok).
+  // Until the queue is empty: the array, then the tables job that waited for it (afterany).
   std::string queue;
   const bool drained = WaitFor(300, [&] {
     queue = testing::RunCommand("squeue -h -o '%i %j %T %r'").output;

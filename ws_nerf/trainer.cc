@@ -12,6 +12,7 @@
 #include "core/image_io.h"
 #include "core/logging.h"
 #include "core/progress.h"
+#include "core/psnr.h"
 #include "core/seed.h"
 #include "ws_nerf/checkpoint.h"
 #include "ws_nerf/field.h"
@@ -29,9 +30,9 @@ at::Tensor ReadSrgb(const std::string& path) {
   return image.data.contiguous();
 }
 
+// Not metrics' Psnr: that one refuses non-finite pixels, and a diverging probe must read NaN.
 double PsnrOf(const at::Tensor& a, const at::Tensor& b) {
-  const double mse = (a.to(at::kDouble) - b.to(at::kDouble)).pow(2).mean().item<double>();
-  return mse > 0 ? -10.0 * std::log10(mse) : std::numeric_limits<double>::infinity();
+  return PsnrFromMse((a.to(at::kDouble) - b.to(at::kDouble)).pow(2).mean().item<double>());
 }
 
 std::string Fixed(double v, int digits) { return fmt::format("{:.{}f}", v, digits); }

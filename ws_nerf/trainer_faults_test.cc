@@ -93,7 +93,9 @@ void ExpectFiniteCheckpoint(const std::string& run_dir, int64_t step) {
   CheckpointData data = LoadCheckpoint(CheckpointPath(run_dir), nullptr);
   EXPECT_EQ(data.step, step);
   for (const auto& [name, t] : data.tensors) {
-    if (t.is_floating_point()) EXPECT_TRUE(at::isfinite(t).all().item<bool>()) << name;
+    if (t.is_floating_point()) {
+      EXPECT_TRUE(at::isfinite(t).all().item<bool>()) << name;
+    }
   }
 }
 
