@@ -38,11 +38,11 @@ int RunBenchCommand(int argc, char** argv) {
     }
     const std::vector<JobStatus> statuses = RunMatrix(spec, options);
     int failed = 0;
-    for (const JobStatus& s : statuses) failed += s.state == "failed";
+    for (const JobStatus& s : statuses) failed += s.state == JobState::kFailed;
     if (failed > 0) {
       std::fprintf(stderr, "%d job(s) failed:\n", failed);
       for (const JobStatus& s : statuses)
-        if (s.state == "failed") std::fprintf(stderr, "  %s: %s\n", s.job.run_dir.c_str(), s.message.c_str());
+        if (s.state == JobState::kFailed) std::fprintf(stderr, "  %s: %s\n", s.job.run_dir.c_str(), s.message.c_str());
       return kExitInternalError;
     }
     return kExitOk;

@@ -23,7 +23,8 @@ int RunColmapCommand(int argc, char** argv) {
   bool gt = false, verbose = false;
   ColmapRunOptions options;
   app.add_option("--scene", scene_dir, "Scene folder (BlurRF or LLFF layout)")->required();
-  app.add_option("--mode", options.mode, "blurry | deblurred+nv")->capture_default_str();
+  std::string mode = ColmapPoseModeName(options.mode);
+  app.add_option("--mode", mode, "blurry | deblurred+nv")->capture_default_str();
   app.add_option("--deblurred", options.deblurred_dir,
                  "Folder of deblurred training views (same stems), for --mode deblurred+nv");
   app.add_flag("--gt", gt, "Compare with the scene's ground-truth poses (poses_bounds.npy / transforms.json)");
@@ -42,6 +43,7 @@ int RunColmapCommand(int argc, char** argv) {
   app.add_option("--report", report, "Write the result as JSON to this file");
   app.add_flag("--verbose", verbose, "Show COLMAP's own output");
   return ParseAndRun(app, argc, argv, [&] {
+    options.mode = ParseColmapPoseMode(mode);
     options.quiet = !verbose;
     Scene gt_scene;
     if (gt) gt_scene = ReadScene(scene_dir);  // before colmap writes anything
@@ -58,7 +60,7 @@ int RunColmapCommand(int argc, char** argv) {
     }
     Json j{{"scene", scene_dir},
            {"colmap_version", result.version.text},
-           {"mode", options.mode},
+           {"mode", ColmapPoseModeName(options.mode)},
            {"images", result.image_names},
            {"registered", result.registered},
            {"mapper_attempts", result.mapper_attempts},

@@ -22,6 +22,7 @@
 #include "core/sha256.h"
 #include "datasets/colmap_scene.h"
 #include "datasets/scene_io.h"
+#include "metrics/evaluate_renders.h"
 #include "metrics/protocol.h"
 
 namespace wsnerf {
@@ -497,14 +498,10 @@ Json AdapterImport(const AdapterJob& job) {
   CreateDirectories(out_renders.string());
   std::string protocol = r.config["protocol"].get<std::string>();
   if (protocol == "auto") protocol = AllTestViewsHaveGt(scene, manifest) ? "blurrf" : "real";
-  MetricResources resources;
-  resources.models_dir = job.models_dir;
-  MetricEvaluator evaluator(protocol, resources);
-  EvaluationSummary evaluation(evaluator);
-  Json render_sha = Json::object(), gt_sha = Json::object(), mapping = Json::object();
-  using Clock = std::chrono::steady_clock;
-  const auto eval_start = Clock::now();
-  int count = 0;
+  // The official renders are copied as 8-bit PNGs (as native runs save theirs) and evaluated
+  // from those files, like a native run's.
+  Json mapping = Json::object();
+  std::vector<RenderedView> views;
   for (const ExportedView& e : manifest.views) {
     if (e.test < 0) continue;
     const View& view = scene.views[e.index];
@@ -515,28 +512,23 @@ Json AdapterImport(const AdapterJob& job) {
     const fs::path src = fs::path(render_dir) / file;
     WSNERF_USER_CHECK(fs::exists(src), who, ": render of test view '", e.name, "' missing: expected ",
                       src.string(), " (command: ", commands, "; log: ", log, ")");
-    const Image pred = ToSrgb(ReadImage(src.string()));
     const std::string dst = (out_renders / (e.name + ".png")).string();
-    WriteImage(dst, pred);  // 8-bit PNG, as native runs save theirs
+    WriteImage(dst, ToSrgb(ReadImage(src.string())));
     mapping[e.name] = fs::path(src).lexically_relative(fs::path(job.out_dir)).string();
-    const Image saved = ToSrgb(ReadImage(dst));
-    render_sha[e.name] = Sha256File(dst);
-    if (evaluator.protocol().needs_reference) {
-      const std::string gt_path = scene.ResolvePath(view.image_path);
-      const Image gt = ToSrgb(ReadImage(gt_path));
-      WSNERF_USER_CHECK(saved.Width() == gt.Width() && saved.Height() == gt.Height(), who,
-                        ": render ", src.string(), " is ", saved.Width(), "x", saved.Height(),
-                        " but the ground truth ", gt_path, " is ", gt.Width(), "x", gt.Height(),
-                        " (command: ", commands, "; log: ", log, ")");
-      gt_sha[e.name] = Sha256File(gt_path);
-      evaluation.Add(e.name, evaluator.Evaluate(saved, &gt));
-    } else {
-      evaluation.Add(e.name, evaluator.Evaluate(saved, nullptr));
-    }
-    ++count;
+    views.push_back({e.name, dst, scene.ResolvePath(view.image_path)});
   }
-  const double eval_seconds = std::chrono::duration<double>(Clock::now() - eval_start).count();
-  const Json metrics = evaluation.ToJson();
+  MetricResources resources;
+  resources.models_dir = job.models_dir;
+  const MetricEvaluator evaluator(protocol, resources);
+  RenderEvaluation evaluation;
+  try {
+    evaluation = EvaluateRenders(evaluator, views);
+  } catch (const UserError& e) {  // e.g. the official code rendered another size: say whose
+    throw UserError(who + ": " + e.what() + " (command: " + commands + "; log: " + log + ")");
+  }
+  const int count = static_cast<int>(views.size());
+  const double eval_seconds = evaluation.seconds;
+  const Json& metrics = evaluation.summary;
   Json weights = metrics.value("weights", Json::object());
   weights["controller"] = "none";
   Json environment = EnvironmentJson("external");
@@ -560,7 +552,7 @@ Json AdapterImport(const AdapterJob& job) {
         {"peak_memory_bytes", run.value("peak_child_memory_bytes", int64_t{0})}}},
       {"environment", environment},
       {"poses", ReadPosesRecord(r.config["scene_dir"].get<std::string>())},  // as `wsnerf train`
-      {"sha256", {{"renders", render_sha}, {"gt", gt_sha}}},
+      {"sha256", {{"renders", evaluation.render_sha256}, {"gt", evaluation.gt_sha256}}},
       {"renders_dir", "renders/test"},
       {"external",
        {{"adapter", r.spec.name},

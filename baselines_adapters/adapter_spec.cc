@@ -147,16 +147,6 @@ AdapterSpec FindAdapterSpec(const std::string& name, const std::string& dir_in) 
   return ReadAdapterSpec(path.string());
 }
 
-bool IsExternalMethod(const std::string& method) {
-  return method.rfind(kExternalPrefix, 0) == 0;
-}
-
-std::string ExternalAdapterName(const std::string& method) {
-  WSNERF_USER_CHECK(IsExternalMethod(method) && method.size() > std::string(kExternalPrefix).size(),
-                    "'", method, "' is not an external method (expected external:<name>)");
-  return method.substr(std::string(kExternalPrefix).size());
-}
-
 std::string QuoteShellWord(const std::string& s) {
   if (!s.empty() && s.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
                                         "0123456789_-./=:,+@%") == std::string::npos)

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "core/external_method.h"
 #include "core/json_config.h"
 
 namespace wsnerf {
@@ -62,11 +63,6 @@ AdapterSpec ReadAdapterSpec(const std::string& path);
 AdapterSpec FindAdapterSpec(const std::string& name, const std::string& dir = "");
 // Names of the spec files in dir, sorted.
 std::vector<std::string> ListAdapterSpecs(const std::string& dir = "");
-
-// "external:<name>" <-> <name>.
-inline constexpr const char* kExternalPrefix = "external:";
-bool IsExternalMethod(const std::string& method);
-std::string ExternalAdapterName(const std::string& method);  // UserError unless external:<name>
 
 // Fills {placeholders} of `text` from `values`. shell_quote: values are single-quoted for
 // /bin/sh unless written {key!raw}. An unknown placeholder is a UserError naming `context`.

@@ -55,7 +55,8 @@ inline CommandResult Wsnerf(const std::string& args) {
 }
 #endif
 
-// A whole file as bytes ("" when it cannot be read: the caller's expectation then fails).
+// A whole file as bytes, "" when it cannot be read: unlike ReadFileToString (which throws), it
+// serves failure messages that print a log which may not exist yet.
 inline std::string ReadText(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::stringstream s;

@@ -54,7 +54,7 @@ TEST(ColmapE2e, SharpAndBlurryViewsRegisterAccurately) {
 
   // 1. Sharp renders: the training views' GT (images_test/) + nv/, through mode deblurred+nv.
   ColmapRunOptions sharp;
-  sharp.mode = "deblurred+nv";
+  sharp.mode = ColmapPoseMode::kDeblurredPlusNv;
   sharp.deblurred_dir = dir + "/images_test";
   sharp.workspace = out + "/work_sharp";
   sharp.output_dir = out + "/est_sharp";

@@ -95,10 +95,18 @@ ColmapOptionNames ColmapOptionNamesFor(const ColmapVersion& version) {
   return n;
 }
 
+ColmapPoseMode ParseColmapPoseMode(const std::string& name) {
+  if (name == "blurry") return ColmapPoseMode::kBlurry;
+  if (name == "deblurred+nv") return ColmapPoseMode::kDeblurredPlusNv;
+  throw UserError("colmap: --mode must be blurry or deblurred+nv (got '" + name + "')");
+}
+
+const char* ColmapPoseModeName(ColmapPoseMode mode) {
+  return mode == ColmapPoseMode::kBlurry ? "blurry" : "deblurred+nv";
+}
+
 void ColmapRunOptions::Check() const {
-  WSNERF_USER_CHECK(mode == "blurry" || mode == "deblurred+nv", "colmap: --mode must be blurry or deblurred+nv (got '",
-                    mode, "')");
-  WSNERF_USER_CHECK(mode != "deblurred+nv" || !deblurred_dir.empty(),
+  WSNERF_USER_CHECK(mode != ColmapPoseMode::kDeblurredPlusNv || !deblurred_dir.empty(),
                     "colmap: --mode deblurred+nv needs --deblurred DIR");
   WSNERF_USER_CHECK(camera_model == "SIMPLE_PINHOLE" || camera_model == "PINHOLE",
                     "colmap: camera model must be SIMPLE_PINHOLE or PINHOLE (got '", camera_model, "')");
@@ -119,7 +127,7 @@ std::map<std::string, std::string> ImagesToRegister(const Scene& scene,
   std::map<std::string, std::string> sources;
   for (const View& v : scene.views) {
     if (v.role == ViewRole::kTrain) {
-      if (options.mode == "blurry") {
+      if (options.mode == ColmapPoseMode::kBlurry) {
         sources[v.name] = scene.ResolvePath(v.image_path);
       } else {
         std::string found;
@@ -134,7 +142,7 @@ std::map<std::string, std::string> ImagesToRegister(const Scene& scene,
                           "no deblurred image for training view '", v.name, "'");
         sources[v.name] = found;
       }
-    } else if (!v.image_path.empty() && (options.mode == "deblurred+nv" || options.include_nv)) {
+    } else if (!v.image_path.empty() && (options.mode == ColmapPoseMode::kDeblurredPlusNv || options.include_nv)) {
       sources[v.name] = scene.ResolvePath(v.image_path);
     }
   }
@@ -295,7 +303,7 @@ void WriteColmapOutputs(const std::string& dir, const ColmapRunOptions& options,
   const Scene& est = result->scene;
   std::string out = options.output_dir;
   if (out.empty()) {
-    const std::string mode = options.mode == "blurry" ? "blurry" : "deblurred_nv";
+    const std::string mode = options.mode == ColmapPoseMode::kBlurry ? "blurry" : "deblurred_nv";
     out = had_poses ? (fs::path(dir) / ("colmap_" + mode)).string() : dir;
   }
   result->output_dir = out;

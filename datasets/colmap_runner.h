@@ -29,12 +29,21 @@ struct ColmapOptionNames {
 };
 ColmapOptionNames ColmapOptionNamesFor(const ColmapVersion& version);
 
+// Which images COLMAP registers.
+enum class ColmapPoseMode {
+  // "blurry": the blurry training views blur/ (Deblur-NeRF real) plus nv/ when include_nv.
+  kBlurry,
+  // "deblurred+nv": deblurred_dir (one image per training view, same stems) plus the sharp test
+  // views nv/ (DeepDeblurRF).
+  kDeblurredPlusNv,
+};
+// UserError for anything but "blurry" or "deblurred+nv".
+ColmapPoseMode ParseColmapPoseMode(const std::string& name);
+const char* ColmapPoseModeName(ColmapPoseMode mode);
+
 struct ColmapRunOptions {
   std::string colmap_exe = "colmap";  // program name or path
-  // "blurry": poses from the blurry training views blur/ (Deblur-NeRF real) plus nv/ when
-  // include_nv; "deblurred+nv": from deblurred_dir (one image per training view, same stems)
-  // plus the sharp test views nv/ (DeepDeblurRF).
-  std::string mode = "blurry";
+  ColmapPoseMode mode = ColmapPoseMode::kBlurry;
   std::string deblurred_dir;          // for mode deblurred+nv
   bool include_nv = true;             // mode blurry: also register the nv/ views
   std::string camera_model = "SIMPLE_PINHOLE";  // or "PINHOLE"

@@ -69,15 +69,16 @@ Json PoseErrorsJson(const PoseErrors& e) {
 }
 
 // Outcome of a folder that exists (made now or earlier).
-ColmapSceneOutcome FromFolder(const std::string& cache_dir, const std::string& key, const char* state) {
+ColmapSceneOutcome FromFolder(const std::string& cache_dir, const std::string& key,
+                              ColmapSceneState state) {
   ColmapSceneOutcome o;
   o.key = key;
   o.cache_dir = cache_dir;
   o.record = ReadJsonFile((fs::path(cache_dir) / kPosesRecordFile).string());
   if (o.record.value("status", std::string("ok")) == "failed") {
-    o.state = "failed";
+    o.state = ColmapSceneState::kFailed;
     o.error = o.record.value("error", std::string("colmap failed"));
-    if (std::string(state) == "cached") o.error += " (cached: delete " + cache_dir + " to run colmap again)";
+    if (state == ColmapSceneState::kCached) o.error += " (cached: delete " + cache_dir + " to run colmap again)";
   } else {
     o.state = state;
     o.scene_dir = cache_dir;
@@ -89,7 +90,7 @@ ColmapSceneOutcome FromFolder(const std::string& cache_dir, const std::string& k
 
 void ColmapSceneOptions::Check() const {
   colmap.Check();
-  WSNERF_USER_CHECK(colmap.mode == "blurry" && colmap.include_nv,
+  WSNERF_USER_CHECK(colmap.mode == ColmapPoseMode::kBlurry && colmap.include_nv,
                     "colmap scene: poses come from the blurry training views and the test views together "
                     "(mode blurry, test views included)");
 }
@@ -121,7 +122,7 @@ std::string ColmapSceneKey(const std::string& scene_dir, const ColmapSceneOption
   const Json key = {{"stage", kStageVersion},
                     {"views", views},
                     {"pose_files", pose_files},
-                    {"colmap", {{"mode", c.mode},
+                    {"colmap", {{"mode", ColmapPoseModeName(c.mode)},
                                 {"camera_model", c.camera_model},
                                 {"mapper_attempts", c.mapper_attempts},
                                 {"max_image_size", c.max_image_size},
@@ -156,7 +157,7 @@ ColmapSceneOutcome PrepareColmapScene(const std::string& scene_dir, const std::s
   try {
     outcome.key = ColmapSceneKey(source.string(), options);
   } catch (const UserError& e) {
-    outcome.state = "failed";
+    outcome.state = ColmapSceneState::kFailed;
     outcome.error = std::string("colmap: the scene cannot be read: ") + e.what();
     outcome.seconds = elapsed();
     return outcome;
@@ -165,20 +166,20 @@ ColmapSceneOutcome PrepareColmapScene(const std::string& scene_dir, const std::s
   const fs::path root = fs::absolute(cache_root).lexically_normal();
   const fs::path final_dir = root / name;
   outcome.cache_dir = final_dir.string();
-  auto cached = [&](const char* state) {
+  auto cached = [&](ColmapSceneState state) {
     ColmapSceneOutcome o = FromFolder(final_dir.string(), outcome.key, state);
     o.seconds = elapsed();
     return o;
   };
-  if (fs::exists(final_dir / kPosesRecordFile)) return cached("cached");
+  if (fs::exists(final_dir / kPosesRecordFile)) return cached(ColmapSceneState::kCached);
   if (options.lookup_only) {
-    outcome.state = "missing";
+    outcome.state = ColmapSceneState::kMissing;
     return outcome;
   }
   DetectColmapVersion(options.colmap.colmap_exe);  // a missing program is the user's to fix: throws
   CreateDirectories((root / ".locks").string());
   FileLock lock((root / ".locks" / (name + ".lock")).string());
-  if (fs::exists(final_dir / kPosesRecordFile)) return cached("cached");  // made while we waited
+  if (fs::exists(final_dir / kPosesRecordFile)) return cached(ColmapSceneState::kCached);  // made while we waited
 
   const fs::path tmp = root / (".tmp-" + name + "-" + std::to_string(::getpid()));
   fs::remove_all(tmp);
@@ -198,9 +199,9 @@ ColmapSceneOutcome PrepareColmapScene(const std::string& scene_dir, const std::s
       fs::remove_all(tmp);
       WSNERF_FILE_CHECK(fs::exists(final_dir / kPosesRecordFile), final_dir.string(),
                         "cannot move the colmap folder into place: ", ec.message());
-      return cached("cached");
+      return cached(ColmapSceneState::kCached);
     }
-    return cached("made");
+    return cached(ColmapSceneState::kMade);
   };
   const std::string log_final = (final_dir / "colmap" / "colmap_log.txt").string();
 
@@ -218,7 +219,7 @@ ColmapSceneOutcome PrepareColmapScene(const std::string& scene_dir, const std::s
                    {"cache_dir", final_dir.string()},
                    {"scene_source", source.string()},
                    {"colmap_version", result.version.text},
-                   {"mode", run.mode},
+                   {"mode", ColmapPoseModeName(run.mode)},
                    {"camera_model", run.camera_model},
                    {"images", result.image_names.size()},
                    {"registered", result.registered.size()},
@@ -328,7 +329,7 @@ ColmapSceneOutcome PrepareColmapScene(const std::string& scene_dir, const std::s
       if (!ec) log = keep.string();
     }
     fs::remove_all(tmp, ec);
-    outcome.state = "failed";
+    outcome.state = ColmapSceneState::kFailed;
     outcome.error = std::string(e.what());
     if (!log.empty()) {
       // The message names the workspace's log, which is gone: name the kept copy.

@@ -48,20 +48,25 @@ struct ColmapSceneOptions {
   // include_nv true (the test views are registered with the training views); workspace,
   // output_dir and write_outputs are set by PrepareColmapScene.
   ColmapRunOptions colmap;
-  // Only look the cache up: outcome "missing" when it has no folder for this content.
+  // Only look the cache up: outcome kMissing when it has no folder for this content.
   bool lookup_only = false;
   void Check() const;
 };
 
+enum class ColmapSceneState {
+  kMade,     // COLMAP ran now
+  kCached,   // an earlier run's folder
+  kFailed,   // see error
+  kMissing,  // lookup_only and nothing cached
+};
+
 struct ColmapSceneOutcome {
-  // "made" (COLMAP ran now), "cached" (an earlier run's folder), "failed", "missing"
-  // (lookup_only and nothing cached).
-  std::string state;
-  bool Ok() const { return state == "made" || state == "cached"; }
+  ColmapSceneState state = ColmapSceneState::kFailed;
+  bool Ok() const { return state == ColmapSceneState::kMade || state == ColmapSceneState::kCached; }
   std::string key;        // ColmapSceneKey (64 hex digits; empty when it could not be computed)
   std::string cache_dir;  // CACHE/<scene>-<key12>
   std::string scene_dir;  // the scene to train on (== cache_dir when Ok())
-  std::string error;      // state "failed": why (one line)
+  std::string error;      // state kFailed: why (one line)
   Json record;            // wsnerf_poses.json (Ok() or a cached failure)
   double seconds = 0;     // time spent here (COLMAP included)
 };

@@ -10,6 +10,7 @@
 #include <fstream>
 
 #include "core/atomic_file.h"
+#include "core/error.h"
 #include "core/testing.h"
 #include "datasets/generator.h"
 
@@ -33,6 +34,23 @@ class ColmapSceneTest : public ::testing::Test {
   static std::string* dir_;
 };
 std::string* ColmapSceneTest::dir_ = nullptr;
+
+TEST(ColmapPoseModeTest, NamesRoundTripAndOthersAreRefused) {
+  for (ColmapPoseMode m : {ColmapPoseMode::kBlurry, ColmapPoseMode::kDeblurredPlusNv}) {
+    EXPECT_EQ(ParseColmapPoseMode(ColmapPoseModeName(m)), m);
+  }
+  // The names are part of the cache key and of wsnerf_poses.json: they must not change.
+  EXPECT_STREQ(ColmapPoseModeName(ColmapPoseMode::kDeblurredPlusNv), "deblurred+nv");
+  try {
+    ParseColmapPoseMode("sharp");
+    ADD_FAILURE() << "no error";
+  } catch (const UserError& e) {
+    EXPECT_NE(std::string(e.what()).find("'sharp'"), std::string::npos) << e.what();
+  }
+  ColmapRunOptions options;
+  options.mode = ColmapPoseMode::kDeblurredPlusNv;
+  EXPECT_THROW(options.Check(), UserError);  // needs deblurred_dir
+}
 
 TEST_F(ColmapSceneTest, KeyFollowsTheContentNotThePathOrThreads) {
   const std::string scene = *dir_ + "/data/scene000";
@@ -78,7 +96,7 @@ TEST_F(ColmapSceneTest, LookupsCachedOutcomesAndErrors) {
   lookup.lookup_only = true;
   const std::string key = ColmapSceneKey(scene, lookup);
   ColmapSceneOutcome o = PrepareColmapScene(scene, cache, lookup);
-  EXPECT_EQ(o.state, "missing");
+  EXPECT_EQ(o.state, ColmapSceneState::kMissing);
   EXPECT_FALSE(o.Ok());
   EXPECT_EQ(o.key, key);
   EXPECT_EQ(o.cache_dir, cache + "/scene000-" + key.substr(0, 12));
@@ -89,7 +107,7 @@ TEST_F(ColmapSceneTest, LookupsCachedOutcomesAndErrors) {
   WriteJsonFile(o.cache_dir + "/" + kPosesRecordFile,
                 {{"source", "colmap"}, {"status", "failed"}, {"error", "colmap: 2 of 9 views did not register: 001, 002"}});
   o = PrepareColmapScene(scene, cache, lookup);
-  EXPECT_EQ(o.state, "failed");
+  EXPECT_EQ(o.state, ColmapSceneState::kFailed);
   EXPECT_EQ(o.error, "colmap: 2 of 9 views did not register: 001, 002 (cached: delete " + o.cache_dir +
                          " to run colmap again)");
   EXPECT_TRUE(o.scene_dir.empty());
@@ -99,7 +117,7 @@ TEST_F(ColmapSceneTest, LookupsCachedOutcomesAndErrors) {
   ColmapSceneOptions run;  // not a lookup: still no colmap program needed
   run.colmap.colmap_exe = "/nonexistent/colmap";
   o = PrepareColmapScene(scene, cache, run);
-  EXPECT_EQ(o.state, "cached");
+  EXPECT_EQ(o.state, ColmapSceneState::kCached);
   EXPECT_EQ(o.scene_dir, o.cache_dir);
   EXPECT_EQ(o.record, ok);
   EXPECT_EQ(ReadPosesRecord(o.scene_dir), ok);
@@ -117,11 +135,11 @@ TEST_F(ColmapSceneTest, LookupsCachedOutcomesAndErrors) {
   // A folder that is no scene: a failure of that scene (its jobs), not an exception.
   CreateDirectories(*dir_ + "/data/empty");
   o = PrepareColmapScene(*dir_ + "/data/empty", cache, run);
-  EXPECT_EQ(o.state, "failed");
+  EXPECT_EQ(o.state, ColmapSceneState::kFailed);
   EXPECT_NE(o.error.find("colmap: the scene cannot be read: "), std::string::npos) << o.error;
   // The stage registers the test views with the training views, from the blurry images.
   ColmapSceneOptions deblurred;
-  deblurred.colmap.mode = "deblurred+nv";
+  deblurred.colmap.mode = ColmapPoseMode::kDeblurredPlusNv;
   deblurred.colmap.deblurred_dir = *dir_;
   EXPECT_THROW(PrepareColmapScene(scene, cache, deblurred), UserError);
 }

@@ -12,9 +12,14 @@ add_custom_command(
 set_source_files_properties(${_wsnerf_chartjs_cc} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 
 wsnerf_library(wsnerf_reports
-  SOURCES matrix.cc matrix_progress.cc regress.cc result_store.cc runner.cc significance.cc tables.cc
-          html_report.cc ${_wsnerf_chartjs_cc}
-  DEPS wsnerf_core wsnerf_methods fmt::fmt)
+  SOURCES matrix.cc matrix_progress.cc quick_job.cc regress.cc result_store.cc runner.cc
+          significance.cc tables.cc html_report.cc ${_wsnerf_chartjs_cc}
+  DEPS wsnerf_core wsnerf_methods wsnerf_datasets fmt::fmt)
+# The quick job trains the 2D executors when their library (ws_nerf/, train-deblur) is built.
+if(TARGET wsnerf_nafnet)
+  target_link_libraries(wsnerf_reports PUBLIC wsnerf_nafnet)
+  target_compile_definitions(wsnerf_reports PRIVATE WSNERF_HAVE_NAFNET)
+endif()
 # Matrix entries external:<method> resolve and run through baselines_adapters/ (when built).
 if(TARGET wsnerf_baselines_adapters)
   target_link_libraries(wsnerf_reports PUBLIC wsnerf_baselines_adapters)
@@ -45,8 +50,8 @@ else()
 endif()
 
 wsnerf_test(wsnerf_reports_test
-  SOURCES matrix_test.cc matrix_progress_test.cc regress_test.cc significance_test.cc tables_test.cc
-          html_report_test.cc
+  SOURCES matrix_test.cc matrix_progress_test.cc quick_job_test.cc regress_test.cc
+          significance_test.cc tables_test.cc html_report_test.cc
   DEPS wsnerf_reports ${OpenCV_LIBS}
   LABELS unit)
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "core/external_method.h"
 #include "methods/method_registry.h"
 #include "methods/presets.h"
 #ifdef WSNERF_HAVE_ADAPTERS
@@ -13,13 +14,9 @@ namespace wsnerf {
 namespace fs = std::filesystem;
 namespace {
 
-constexpr const char* kExternal = "external:";
-
-bool IsExternal(const std::string& method) { return method.rfind(kExternal, 0) == 0; }
-
 // A native method of the registry, or external:<name> with a spec in baselines_adapters/.
 void CheckMethodName(const std::string& method) {
-  if (!IsExternal(method)) {
+  if (!IsExternalMethod(method)) {
     FindMethod(method);
     return;
   }
@@ -32,6 +29,17 @@ void CheckMethodName(const std::string& method) {
 
 }  // namespace
 
+PosesSource ParsePosesSource(const std::string& name, const std::string& context) {
+  if (name == "given") return PosesSource::kGiven;
+  if (name == "colmap") return PosesSource::kColmap;
+  throw UserError(context + ": must be \"given\" (the scene's pose files) or \"colmap\" "
+                  "(estimated from the images), got '" + name + "'");
+}
+
+const char* PosesSourceName(PosesSource source) {
+  return source == PosesSource::kColmap ? "colmap" : "given";
+}
+
 void MatrixSpec::Check() const {
   WSNERF_USER_CHECK(!name.empty() && name.find('/') == std::string::npos,
                     "matrix: name must be a non-empty folder name");
@@ -40,10 +48,6 @@ void MatrixSpec::Check() const {
   WSNERF_USER_CHECK(!seeds.empty(), "matrix '", name, "': no seeds");
   TrainPreset(preset);  // throws for an unknown preset
   for (const std::string& method : methods) CheckMethodName(method);
-  for (const MatrixDataset& d : datasets) {
-    WSNERF_USER_CHECK(IsPosesSource(d.poses), "matrix '", name, "': dataset '", d.name,
-                      "': poses must be \"given\" or \"colmap\" (got '", d.poses, "')");
-  }
   for (const auto& [method, list] : method_overrides) {
     (void)list;
     WSNERF_USER_CHECK(std::find(methods.begin(), methods.end(), method) != methods.end(),
@@ -52,7 +56,7 @@ void MatrixSpec::Check() const {
   }
   for (const auto& [method, options] : external) {
     (void)options;
-    WSNERF_USER_CHECK(IsExternal(method), "matrix '", name, "': external names '", method,
+    WSNERF_USER_CHECK(IsExternalMethod(method), "matrix '", name, "': external names '", method,
                       "', which is not an external:<name> method");
     bool used = std::find(methods.begin(), methods.end(), method) != methods.end();
     for (const MatrixDataset& d : datasets)
@@ -89,11 +93,10 @@ MatrixSpec ParseMatrix(const Json& json, const std::string& source, const std::s
     d.Require("root", &dataset.root);
     d.Read("scenes", &dataset.scenes);
     d.Read("methods", &dataset.methods);
-    d.Read("poses", &dataset.poses);
+    std::string poses = PosesSourceName(dataset.poses);
+    d.Read("poses", &poses);
     d.Finish();
-    WSNERF_USER_CHECK(IsPosesSource(dataset.poses), source, ".datasets[", i,
-                      "].poses: must be \"given\" (the scene's pose files) or \"colmap\" "
-                      "(estimated from the images), got '", dataset.poses, "'");
+    dataset.poses = ParsePosesSource(poses, source + ".datasets[" + std::to_string(i) + "].poses");
     for (const std::string& method : dataset.methods) CheckMethodName(method);
     if (!fs::path(dataset.root).is_absolute() && !base_dir.empty())
       dataset.root = (fs::path(base_dir) / dataset.root).lexically_normal().string();
@@ -113,7 +116,7 @@ MatrixSpec ParseMatrix(const Json& json, const std::string& source, const std::s
     WSNERF_USER_CHECK(json["external"].is_object(), source,
                       ".external: expected {\"external:<name>\": {\"repo\", \"python\", \"set\"}}");
     for (auto it = json["external"].begin(); it != json["external"].end(); ++it) {
-      const std::string method = IsExternal(it.key()) ? it.key() : kExternal + it.key();
+      const std::string method = IsExternalMethod(it.key()) ? it.key() : kExternalPrefix + it.key();
       JsonObjectReader e(it.value(), source + ".external." + it.key());
       ExternalMethodOptions options;
       e.Read("repo", &options.repo);
@@ -149,7 +152,7 @@ Json MatrixToJson(const MatrixSpec& spec) {
     Json dataset = {{"name", d.name}, {"root", d.root}};
     if (!d.scenes.empty()) dataset["scenes"] = d.scenes;
     if (!d.methods.empty()) dataset["methods"] = d.methods;
-    if (d.poses != "given") dataset["poses"] = d.poses;
+    if (d.poses != PosesSource::kGiven) dataset["poses"] = PosesSourceName(d.poses);
     j["datasets"].push_back(dataset);
   }
   if (!spec.method_overrides.empty()) {

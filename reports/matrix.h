@@ -12,20 +12,22 @@
 
 namespace wsnerf {
 
+// Where a dataset's camera poses come from (its "poses"): "given" (the scene's own pose files)
+// or "colmap" (estimated by COLMAP from the scene's images once per scene content before the jobs
+// run, cached under <runs_root>/<matrix>/colmap/<dataset>/; see reports/runner.h and
+// datasets/colmap_scene.h).
+enum class PosesSource { kGiven, kColmap };
+// UserError naming `context` for anything but "given" or "colmap".
+PosesSource ParsePosesSource(const std::string& name, const std::string& context);
+const char* PosesSourceName(PosesSource source);
+
 struct MatrixDataset {
   std::string name;                 // e.g. "motion"; Table I groups by motion|defocus|real|sb
   std::string root;                 // folder whose sub-folders are scenes (relative to the file)
   std::vector<std::string> scenes;  // scene folder names; empty = every sub-folder of root
   std::vector<std::string> methods; // methods run on this dataset; empty = the matrix's methods
-  // Where the jobs' camera poses come from: "given" (the scene's own pose files) or "colmap"
-  // (estimated by COLMAP from the scene's images once per scene content before the jobs run,
-  // cached under <runs_root>/<matrix>/colmap/<dataset>/; see reports/runner.h and
-  // datasets/colmap_scene.h).
-  std::string poses = "given";
+  PosesSource poses = PosesSource::kGiven;
 };
-
-// The values a dataset's "poses" may take.
-inline bool IsPosesSource(const std::string& poses) { return poses == "given" || poses == "colmap"; }
 
 // Where an external method's official code lives (matrix key "external": {"external:<name>":
 // {"repo": DIR, "python": PY, "set": ["variable=value", ...]}}); empty fields fall back to the
@@ -69,7 +71,7 @@ struct Job {
   // The scene folder the job trains on: the dataset's scene, or for "poses": "colmap" the
   // estimated-pose folder that the runner puts here before the jobs run.
   std::string scene_dir;
-  std::string poses = "given";         // the dataset's "poses"
+  PosesSource poses = PosesSource::kGiven;  // the dataset's "poses"
   std::string run_dir;
   std::vector<std::string> overrides;  // matrix-wide then per-method
 };

@@ -81,7 +81,7 @@ TEST_F(MatrixTest, DryRunPlansAndSlurmScriptsCoverEveryJob) {
   options.dry_run = true;
   std::vector<JobStatus> plan = RunMatrix(spec, options);
   ASSERT_EQ(plan.size(), 8u);
-  for (const JobStatus& s : plan) EXPECT_EQ(s.state, "planned");
+  for (const JobStatus& s : plan) EXPECT_EQ(s.state, JobState::kPlanned);
   EXPECT_FALSE(std::filesystem::exists(dir_ + "/runs/m/motion"));  // a dry run writes nothing
   options.executable = "/opt/wsnerf";
   const std::string submit = WriteSlurmScripts(spec, dir_ + "/m.json", options, SlurmOptions{});
@@ -199,23 +199,23 @@ TEST_F(MatrixTest, DatasetPosesAreParsedValidatedRoundTrippedAndFrozen) {
   j["datasets"].push_back({{"name", "real"}, {"root", "data/motion"}, {"poses", "colmap"}});
   const MatrixSpec spec = ParseMatrix(j, "m.json", dir_);
   ASSERT_EQ(spec.datasets.size(), 2u);
-  EXPECT_EQ(spec.datasets[0].poses, "given");
-  EXPECT_EQ(spec.datasets[1].poses, "colmap");
+  EXPECT_EQ(spec.datasets[0].poses, PosesSource::kGiven);
+  EXPECT_EQ(spec.datasets[1].poses, PosesSource::kColmap);
   const Json written = MatrixToJson(spec);
   EXPECT_FALSE(written["datasets"][0].contains("poses"));
   EXPECT_EQ(written["datasets"][1]["poses"], "colmap");
   const MatrixSpec back = ParseMatrix(written, "back.json", "/elsewhere");
-  EXPECT_EQ(back.datasets[1].poses, "colmap");
+  EXPECT_EQ(back.datasets[1].poses, PosesSource::kColmap);
   EXPECT_EQ(MatrixToJson(back), written);
   const MatrixSpec frozen = FreezeMatrix(spec);
-  EXPECT_EQ(frozen.datasets[0].poses, "given");
-  EXPECT_EQ(frozen.datasets[1].poses, "colmap");
-  EXPECT_EQ(ParseMatrix(MatrixToJson(frozen), "frozen.json", "").datasets[1].poses, "colmap");
+  EXPECT_EQ(frozen.datasets[0].poses, PosesSource::kGiven);
+  EXPECT_EQ(frozen.datasets[1].poses, PosesSource::kColmap);
+  EXPECT_EQ(ParseMatrix(MatrixToJson(frozen), "frozen.json", "").datasets[1].poses, PosesSource::kColmap);
   const std::vector<Job> jobs = ResolveJobs(spec, dir_ + "/runs");
   ASSERT_EQ(jobs.size(), 16u);
-  EXPECT_EQ(jobs[0].poses, "given");
+  EXPECT_EQ(jobs[0].poses, PosesSource::kGiven);
   EXPECT_EQ(jobs[8].dataset, "real");
-  EXPECT_EQ(jobs[8].poses, "colmap");
+  EXPECT_EQ(jobs[8].poses, PosesSource::kColmap);
   EXPECT_EQ(jobs[8].scene_dir, dir_ + "/data/motion/scene000");  // the runner swaps it in
 
   Json bad = Valid();
@@ -228,14 +228,8 @@ TEST_F(MatrixTest, DatasetPosesAreParsedValidatedRoundTrippedAndFrozen) {
   bad["datasets"][0].erase("poses");
   bad["datasets"][0]["pose"] = "colmap";  // a typo is an unknown key, not a silent default
   EXPECT_NE(ErrorOf(bad).find("unknown key(s) 'pose'"), std::string::npos) << ErrorOf(bad);
-  MatrixSpec in_memory = spec;
-  in_memory.datasets[1].poses = "estimated";
-  try {
-    in_memory.Check();
-    ADD_FAILURE() << "Check() accepted poses 'estimated'";
-  } catch (const UserError& e) {
-    EXPECT_NE(std::string(e.what()).find("dataset 'real': poses must be"), std::string::npos) << e.what();
-  }
+  EXPECT_THROW(ParsePosesSource("estimated", "x"), UserError);
+  EXPECT_EQ(ParsePosesSource(PosesSourceName(PosesSource::kColmap), "x"), PosesSource::kColmap);
 }
 
 // A dry run of a "poses": "colmap" dataset looks the cache up and runs nothing; scene folders
@@ -250,7 +244,7 @@ TEST_F(MatrixTest, DryRunOfColmapPosesRunsNothingAndNamesUnreadableScenes) {
   const std::vector<JobStatus> plan = RunMatrix(spec, options);
   ASSERT_EQ(plan.size(), 8u);
   for (const JobStatus& s : plan) {
-    EXPECT_EQ(s.state, "failed");
+    EXPECT_EQ(s.state, JobState::kFailed);
     EXPECT_NE(s.message.find("colmap: the scene cannot be read"), std::string::npos) << s.message;
   }
   EXPECT_FALSE(std::filesystem::exists(dir_ + "/runs"));
@@ -273,7 +267,7 @@ TEST_F(MatrixTest, FailedJobsLeaveFailedJsonUntilTheyRunAgain) {
   options.progress_interval_s = 1e9;
   std::vector<JobStatus> statuses = RunMatrix(spec, options);
   ASSERT_EQ(statuses.size(), 2u);
-  EXPECT_EQ(statuses[0].state, "failed");
+  EXPECT_EQ(statuses[0].state, JobState::kFailed);
   std::vector<FailedRun> failures = CollectFailures(dir_ + "/runs/m");
   ASSERT_EQ(failures.size(), 2u);
   EXPECT_EQ(failures[0].stage, "train");
@@ -281,7 +275,7 @@ TEST_F(MatrixTest, FailedJobsLeaveFailedJsonUntilTheyRunAgain) {
   EXPECT_EQ(failures[0].error.rfind("error: the trainer broke (exit code 3; see ", 0), 0u) << failures[0].error;
   options.executable = dir_ + "/ok.sh";  // exits 0 (and writes nothing: the job stays to do)
   statuses = RunMatrix(spec, options);
-  EXPECT_EQ(statuses[0].state, "ran");
+  EXPECT_EQ(statuses[0].state, JobState::kRan);
   EXPECT_TRUE(CollectFailures(dir_ + "/runs/m").empty());
 }
 
@@ -312,7 +306,7 @@ TEST_F(MatrixTest, ExternalMethodsAreCheckedKeptAndPlanned) {
   options.dry_run = true;
   const std::vector<JobStatus> plan = RunMatrix(spec, options);
   ASSERT_EQ(plan.size(), 8u);
-  EXPECT_EQ(plan[2].state, "planned");
+  EXPECT_EQ(plan[2].state, JobState::kPlanned);
 
   Json unknown = Valid();
   unknown["methods"] = Json::array({"external:no-such-method"});

@@ -17,6 +17,7 @@
 #include <fmt/format.h>
 
 #include "core/atomic_file.h"
+#include "core/external_method.h"
 #include "core/progress.h"
 #include "core/weights.h"
 #include "datasets/colmap_scene.h"
@@ -73,8 +74,6 @@ std::vector<std::string> TrainArguments(const MatrixSpec& spec, const Job& job,
   return args;
 }
 
-bool IsExternalJob(const Job& job) { return job.method.rfind("external:", 0) == 0; }
-
 #ifdef WSNERF_HAVE_ADAPTERS
 // An external:<name> job: the adapter's options come from the matrix's "external" entry (the
 // environment fills what it leaves empty, see baselines_adapters/adapter.h); only the
@@ -121,7 +120,7 @@ std::vector<std::string> AdapterArguments(const AdapterJob& a, const RunnerOptio
 bool JobIsDone(const MatrixSpec& spec, const Job& job, const RunnerOptions& options,
                int64_t* total_steps) {
   *total_steps = 0;
-  if (IsExternalJob(job)) {
+  if (IsExternalMethod(job.method)) {
 #ifdef WSNERF_HAVE_ADAPTERS
     const Json config = ResolveAdapterConfig(ExternalJobFor(spec, job, options));
     return AdapterJobDone(job.run_dir, AdapterConfigHash(config));
@@ -138,7 +137,7 @@ bool JobIsDone(const MatrixSpec& spec, const Job& job, const RunnerOptions& opti
 std::vector<std::string> JobArguments(const MatrixSpec& spec, const Job& job,
                                       const RunnerOptions& options, int threads) {
 #ifdef WSNERF_HAVE_ADAPTERS
-  if (IsExternalJob(job)) return AdapterArguments(ExternalJobFor(spec, job, options), options, threads);
+  if (IsExternalMethod(job.method)) return AdapterArguments(ExternalJobFor(spec, job, options), options, threads);
 #endif
   return TrainArguments(spec, job, options, threads);
 }
@@ -242,7 +241,7 @@ void PreparePoses(const MatrixSpec& spec, const RunnerOptions& options, std::vec
   std::map<std::pair<std::string, std::string>, ColmapSceneOutcome> outcomes, looked_up;
   for (size_t i = 0; i < jobs->size(); ++i) {
     Job& job = (*jobs)[i];
-    if (job.poses != "colmap") continue;
+    if (job.poses != PosesSource::kColmap) continue;
     const bool mine = options.only_job < 0 || options.only_job == static_cast<int>(i);
     const auto key = std::make_pair(job.dataset, job.scene_dir);
     auto it = outcomes.find(key);
@@ -259,7 +258,7 @@ void PreparePoses(const MatrixSpec& spec, const RunnerOptions& options, std::vec
       }
       const ColmapSceneOutcome& outcome = seen->second;
       if (outcome.Ok()) job.scene_dir = outcome.scene_dir;
-      else if (outcome.state == "missing") (*colmap_first)[i] = true;
+      else if (outcome.state == ColmapSceneState::kMissing) (*colmap_first)[i] = true;
       else (*pose_errors)[i] = outcome.error;
       continue;
     }
@@ -271,7 +270,7 @@ void PreparePoses(const MatrixSpec& spec, const RunnerOptions& options, std::vec
           (fs::path(options.runs_root) / spec.name / "colmap" / job.dataset).string();
       const std::string what = job.dataset + "/" + job.scene;
       ColmapSceneOutcome outcome = PrepareColmapScene(job.scene_dir, cache_root, o);
-      if (outcome.state == "missing" && !options.dry_run) {
+      if (outcome.state == ColmapSceneState::kMissing && !options.dry_run) {
         std::printf("colmap %s: poses from the images (once per scene content, into %s)\n",
                     what.c_str(), outcome.cache_dir.c_str());
         std::fflush(stdout);
@@ -284,12 +283,12 @@ void PreparePoses(const MatrixSpec& spec, const RunnerOptions& options, std::vec
         if (r.contains("ate") && r["ate"].is_number())
           ate = fmt::format("; ATE {:.4g} (Sim(3)-aligned to the given poses)", r["ate"].get<double>());
         std::printf("colmap %s: %s, %d of %d views registered%s -> %s\n", what.c_str(),
-                    outcome.state == "cached"
+                    outcome.state == ColmapSceneState::kCached
                         ? "cached"
                         : fmt::format("made in {}", FormatDuration(outcome.seconds)).c_str(),
                     r.value("registered", 0), r.value("images", 0), ate.c_str(),
                     outcome.scene_dir.c_str());
-      } else if (outcome.state == "missing") {
+      } else if (outcome.state == ColmapSceneState::kMissing) {
         std::printf("colmap %s: not estimated yet (runs before its jobs)\n", what.c_str());
       } else {
         std::printf("FAILED colmap %s: %s\n", what.c_str(), outcome.error.c_str());
@@ -300,7 +299,7 @@ void PreparePoses(const MatrixSpec& spec, const RunnerOptions& options, std::vec
     const ColmapSceneOutcome& outcome = it->second;
     if (outcome.Ok()) {
       job.scene_dir = outcome.scene_dir;
-    } else if (outcome.state == "missing") {
+    } else if (outcome.state == ColmapSceneState::kMissing) {
       (*colmap_first)[i] = true;
     } else {
       (*pose_errors)[i] = outcome.error;
@@ -309,6 +308,16 @@ void PreparePoses(const MatrixSpec& spec, const RunnerOptions& options, std::vec
 }
 
 }  // namespace
+
+const char* JobStateName(JobState state) {
+  switch (state) {
+    case JobState::kPlanned: return "planned";
+    case JobState::kDone: return "done";
+    case JobState::kRan: return "ran";
+    case JobState::kFailed: return "failed";
+  }
+  return "?";
+}
 
 void RunnerOptions::Check() const {
   WSNERF_USER_CHECK(jobs >= 1, "--jobs must be >= 1");
@@ -338,11 +347,11 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
   std::vector<MatrixProgress::JobInfo> to_run;  // in todo's order
   size_t pose_failed = 0, colmap_planned = 0;
   for (size_t i = 0; i < jobs.size(); ++i) {
-    JobStatus status{jobs[i], "planned", "", 0};
+    JobStatus status{jobs[i], JobState::kPlanned, "", 0};
     const bool mine = options.only_job < 0 || options.only_job == static_cast<int>(i);
     int64_t total = 0;
     if (!pose_errors[i].empty()) {
-      status.state = "failed";
+      status.state = JobState::kFailed;
       status.message = pose_errors[i];
       ++pose_failed;
       if (!options.dry_run && mine) WriteFailedRun(jobs[i].run_dir, FailureOf(jobs[i], "colmap", pose_errors[i]));
@@ -350,7 +359,7 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
       status.message = "colmap first";
       if (mine) ++colmap_planned;
     } else if (JobIsDone(spec, jobs[i], options, &total)) {
-      status.state = "done";
+      status.state = JobState::kDone;
       if (!options.dry_run && mine) ClearFailedRun(jobs[i].run_dir);
     } else if (mine) {
       if (!options.dry_run) ClearFailedRun(jobs[i].run_dir);
@@ -362,12 +371,12 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
   }
   std::printf("matrix %s: %zu jobs, %zu done, %zu to run%s\n", spec.name.c_str(), jobs.size(),
               static_cast<size_t>(std::count_if(statuses.begin(), statuses.end(),
-                                                [](const JobStatus& s) { return s.state == "done"; })),
+                                                [](const JobStatus& s) { return s.state == JobState::kDone; })),
               todo.size() + colmap_planned,
               pose_failed > 0 ? fmt::format(", {} failed (colmap)", pose_failed).c_str() : "");
   if (options.dry_run) {
     for (const JobStatus& s : statuses)
-      std::printf("  %-8s %s%s%s\n", s.state.c_str(), s.job.run_dir.c_str(),
+      std::printf("  %-8s %s%s%s\n", JobStateName(s.state), s.job.run_dir.c_str(),
                   s.message.empty() ? "" : ": ", s.message.c_str());
     return statuses;
   }
@@ -424,7 +433,7 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
     s.seconds = std::chrono::duration<double>(Clock::now() - it->second.start).count();
     running.erase(it);
     const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
-    s.state = ok ? "ran" : "failed";
+    s.state = ok ? JobState::kRan : JobState::kFailed;
     if (!ok) {
       const std::string log = (fs::path(jobs[i].run_dir) / "runner_log.txt").string();
       s.message = WIFEXITED(status) ? fmt::format("exit code {}", WEXITSTATUS(status))
@@ -447,7 +456,7 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
   line.Clear();
   if (!to_run.empty()) {
     const auto failed = std::count_if(statuses.begin(), statuses.end(),
-                                      [](const JobStatus& s) { return s.state == "failed"; });
+                                      [](const JobStatus& s) { return s.state == JobState::kFailed; });
     std::printf("matrix %s: ran %zu jobs in %s%s\n", spec.name.c_str(), progress.finished(),
                 FormatDuration(now_s()).c_str(),
                 failed > 0 ? fmt::format(" ({} failed)", failed).c_str() : "");

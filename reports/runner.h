@@ -46,9 +46,17 @@ struct RunnerOptions {
   void Check() const;
 };
 
+enum class JobState {
+  kPlanned,  // --dry-run: would run
+  kDone,     // found done (same config hash): skipped
+  kRan,      // ran now and finished
+  kFailed,   // its process or its scene's preparation failed (failed.json)
+};
+const char* JobStateName(JobState state);  // "planned", "done", "ran", "failed"
+
 struct JobStatus {
   Job job;
-  std::string state;  // "done" (skipped), "ran", "failed", "planned"
+  JobState state = JobState::kPlanned;
   std::string message;
   double seconds = 0;
 };

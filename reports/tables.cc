@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "core/atomic_file.h"
+#include "core/external_method.h"
 #include "metrics/metric_registry.h"
 #include "reports/significance.h"
 
@@ -167,7 +168,7 @@ TableSpec TableTwoSpec() {
 
 std::string PaperRowName(const std::string& method, const std::string& paper_key) {
   // An external method (baselines_adapters/, "external:<name>") is the paper's row of its name.
-  const std::string name = method.rfind("external:", 0) == 0 ? method.substr(9) : method;
+  const std::string name = IsExternalMethod(method) ? ExternalAdapterName(method) : method;
   static const std::map<std::string, std::string> kResults = {
       {"deblur-nerf", "Deblur-NeRF"}, {"bad-nerf", "BAD-NeRF"}, {"dp-nerf", "DP-NeRF"},
       {"exblurf", "ExBluRF"}, {"pdrf", "PDRF-10"}, {"deblurring-3dgs", "Deblurring-3DGS"},

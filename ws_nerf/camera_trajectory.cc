@@ -11,9 +11,17 @@ namespace {
 constexpr double kSmallAngleSq = 1e-10;
 }  // namespace
 
+TrajectoryModel ParseTrajectoryModel(const std::string& name, const std::string& context) {
+  if (name == "linear") return TrajectoryModel::kLinear;
+  if (name == "cubic") return TrajectoryModel::kCubic;
+  throw UserError(context + " must be 'linear' or 'cubic', got '" + name + "'");
+}
+
+const char* TrajectoryModelName(TrajectoryModel model) {
+  return model == TrajectoryModel::kCubic ? "cubic" : "linear";
+}
+
 void TrajectoryOptions::Check() const {
-  WSNERF_USER_CHECK(model == "linear" || model == "cubic",
-                    "blur.trajectory.model must be 'linear' or 'cubic', got '", model, "'");
   WSNERF_USER_CHECK(num_virtual_cameras >= 1 && num_virtual_cameras <= 64,
                     "blur.trajectory.num_virtual_cameras must be in [1, 64], got ",
                     num_virtual_cameras);
@@ -71,7 +79,7 @@ at::Tensor QuatToRotationMatrix(const at::Tensor& q) {
   return at::stack({r0, r1, r2}, -2);
 }
 
-void InterpolateTrajectory(const std::string& model, const at::Tensor& control,
+void InterpolateTrajectory(TrajectoryModel model, const at::Tensor& control,
                            const at::Tensor& u_in, at::Tensor* rotation, at::Tensor* translation) {
   WSNERF_CHECK(control.dim() == 3 && control.size(2) == 6, "control must be [P, K, 6]");
   const int64_t n = u_in.size(0);
@@ -79,7 +87,7 @@ void InterpolateTrajectory(const std::string& model, const at::Tensor& control,
   at::Tensor q_knots = QuatFromRotationVector(control.narrow(2, 0, 3));  // [P, K, 4]
   at::Tensor t_knots = control.narrow(2, 3, 3);                          // [P, K, 3]
   auto knot = [](const at::Tensor& x, int64_t k) { return x.select(1, k).unsqueeze(1); };
-  if (model == "linear") {
+  if (model == TrajectoryModel::kLinear) {
     WSNERF_CHECK(control.size(1) == 2, "linear trajectory needs 2 control poses");
     at::Tensor q0 = knot(q_knots, 0), q1 = knot(q_knots, 1);
     at::Tensor delta = QuatToRotationVector(QuatMultiply(QuatConjugate(q0), q1));  // [P,1,3]
@@ -87,7 +95,7 @@ void InterpolateTrajectory(const std::string& model, const at::Tensor& control,
     *translation = (1 - u) * knot(t_knots, 0) + u * knot(t_knots, 1);
     return;
   }
-  WSNERF_CHECK(model == "cubic" && control.size(1) == 4, "cubic trajectory needs 4 control poses");
+  WSNERF_CHECK(model == TrajectoryModel::kCubic && control.size(1) == 4, "cubic trajectory needs 4 control poses");
   at::Tensor u2 = u * u, u3 = u2 * u;
   // Uniform cubic B-spline basis and its cumulative form (B~_j = sum_{i>=j} B_i).
   at::Tensor b0 = (1 - u) * (1 - u) * (1 - u) / 6.0;
@@ -125,7 +133,7 @@ CameraTrajectories::CameraTrajectories(int num_views, const TrajectoryOptions& o
 void CameraTrajectories::AnchorMiddle() {
   at::NoGradGuard no_grad;
   const at::Tensor weights =
-      options_.model == "cubic"
+      options_.model == TrajectoryModel::kCubic
           ? at::tensor({1.0f, 23.0f, 23.0f, 1.0f}, at::kFloat) / 48.0f
           : at::tensor({0.5f, 0.5f}, at::kFloat);
   const at::Tensor middle = (control_ * weights.view({1, -1, 1})).sum(1, /*keepdim=*/true);

@@ -16,9 +16,17 @@
 
 namespace wsnerf {
 
+enum class TrajectoryModel {
+  kLinear,  // "linear": start and end poses (BAD-NeRF's default)
+  kCubic,   // "cubic": uniform cubic B-spline over 4 control poses
+};
+// UserError naming `context` for anything but "linear" or "cubic".
+TrajectoryModel ParseTrajectoryModel(const std::string& name,
+                                     const std::string& context = "blur.trajectory.model");
+const char* TrajectoryModelName(TrajectoryModel model);
+
 struct TrajectoryOptions {
-  // "linear" (start/end, BAD-NeRF default) or "cubic" (uniform cubic B-spline, 4 knots).
-  std::string model = "linear";
+  TrajectoryModel model = TrajectoryModel::kLinear;
   // Virtual cameras per exposure (BAD-NeRF deblur_images = 7).
   int num_virtual_cameras = 7;
   // Standard deviation of the Gaussian noise the offsets start from (nerfstudio Bad-RFs: 1e-5).
@@ -31,7 +39,7 @@ struct TrajectoryOptions {
   // also refine inaccurate poses.
   bool anchor_middle = true;
   void Check() const;
-  int NumControlPoses() const { return model == "cubic" ? 4 : 2; }
+  int NumControlPoses() const { return model == TrajectoryModel::kCubic ? 4 : 2; }
   // The virtual camera whose render is the sharp estimate (BAD-NeRF: n // 2).
   int MiddleIndex() const { return num_virtual_cameras / 2; }
 };
@@ -48,7 +56,7 @@ at::Tensor QuatToRotationMatrix(const at::Tensor& q);
 
 // Interpolated offsets camera_from_virtual for control poses `control` [P, K, 6] (K = 2 or 4)
 // at times `u` [n]: rotation quaternions [P, n, 4] and translations [P, n, 3].
-void InterpolateTrajectory(const std::string& model, const at::Tensor& control,
+void InterpolateTrajectory(TrajectoryModel model, const at::Tensor& control,
                            const at::Tensor& u, at::Tensor* rotation, at::Tensor* translation);
 
 // The trajectories of all training views: one learnable tensor [V, K, 6].

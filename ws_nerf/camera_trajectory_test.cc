@@ -39,7 +39,7 @@ TEST(Trajectory, LinearEndpointsAndSlerp) {
   control[0][1][2] = 0.6;
   control[0][1][4] = 2.0;
   at::Tensor q, t;
-  InterpolateTrajectory("linear", control, at::tensor({0.0, 0.25, 1.0}, at::kDouble), &q, &t);
+  InterpolateTrajectory(TrajectoryModel::kLinear, control, at::tensor({0.0, 0.25, 1.0}, at::kDouble), &q, &t);
   ASSERT_EQ(q.sizes(), (at::IntArrayRef{1, 3, 4}));
   at::Tensor angles = QuatToRotationVector(q[0]).select(1, 2);
   EXPECT_NEAR(angles[0].item<double>(), 0.2, 1e-12);
@@ -54,7 +54,7 @@ TEST(Trajectory, SlerpOfGeneralRotationsIsOnTheGeodesic) {
   at::Tensor control = at::tensor({a.x(), a.y(), a.z(), 0.0, 0.0, 0.0,
                                    b.x(), b.y(), b.z(), 0.0, 0.0, 0.0}, at::kDouble).view({1, 2, 6});
   at::Tensor q, t;
-  InterpolateTrajectory("linear", control, at::tensor({0.5}, at::kDouble), &q, &t);
+  InterpolateTrajectory(TrajectoryModel::kLinear, control, at::tensor({0.5}, at::kDouble), &q, &t);
   Eigen::Quaterniond qa(Eigen::AngleAxisd(a.norm(), a.normalized()));
   Eigen::Quaterniond qb(Eigen::AngleAxisd(b.norm(), b.normalized()));
   Eigen::Matrix3d expected = qa.slerp(0.5, qb).toRotationMatrix();
@@ -65,7 +65,7 @@ TEST(Trajectory, CubicWithEqualKnotsIsConstantAndSmooth) {
   at::Tensor knot = at::tensor({0.1, -0.2, 0.3, 0.5, 0.0, -1.0}, at::kDouble);
   at::Tensor control = knot.view({1, 1, 6}).expand({1, 4, 6}).contiguous();
   at::Tensor q, t;
-  InterpolateTrajectory("cubic", control, at::linspace(0, 1, 5, at::kDouble), &q, &t);
+  InterpolateTrajectory(TrajectoryModel::kCubic, control, at::linspace(0, 1, 5, at::kDouble), &q, &t);
   for (int k = 0; k < 5; ++k) {
     EXPECT_TRUE(at::allclose(QuatToRotationVector(q[0][k]), knot.narrow(0, 0, 3), 1e-9, 1e-12));
     EXPECT_TRUE(at::allclose(t[0][k], knot.narrow(0, 3, 3), 1e-12, 1e-12));
@@ -73,13 +73,13 @@ TEST(Trajectory, CubicWithEqualKnotsIsConstantAndSmooth) {
   // Knots on a line: translation follows the B-spline of the knots (u=0: (k0+4k1+k2)/6).
   at::Tensor line = at::zeros({1, 4, 6}, at::kDouble);
   for (int j = 0; j < 4; ++j) line[0][j][3] = j;
-  InterpolateTrajectory("cubic", line, at::tensor({0.0, 1.0}, at::kDouble), &q, &t);
+  InterpolateTrajectory(TrajectoryModel::kCubic, line, at::tensor({0.0, 1.0}, at::kDouble), &q, &t);
   EXPECT_NEAR(t[0][0][0].item<double>(), 1.0, 1e-12);
   EXPECT_NEAR(t[0][1][0].item<double>(), 2.0, 1e-12);
 }
 
 TEST(Trajectory, GradientsFlowIntoZeroOffsets) {
-  for (const char* model : {"linear", "cubic"}) {
+  for (TrajectoryModel model : {TrajectoryModel::kLinear, TrajectoryModel::kCubic}) {
     TrajectoryOptions options;
     options.model = model;
     options.initial_noise = 0.0;
@@ -94,14 +94,14 @@ TEST(Trajectory, GradientsFlowIntoZeroOffsets) {
     at::Tensor loss = (at::matmul(r, target) - target.flip(0)).pow(2).sum() + (t - 0.5).pow(2).sum();
     loss.backward();
     at::Tensor grad = trajectories.parameters().grad();
-    ASSERT_TRUE(grad.defined()) << model;
-    EXPECT_TRUE(at::isfinite(grad).all().item<bool>()) << model;
-    EXPECT_GT(grad[2].abs().sum().item<float>(), 1e-3) << model;
-    EXPECT_GT(grad[0].abs().sum().item<float>(), 1e-3) << model;
-    EXPECT_EQ(grad[1].abs().sum().item<float>(), 0.0f) << model;  // view 1 not in the batch
+    ASSERT_TRUE(grad.defined()) << TrajectoryModelName(model);
+    EXPECT_TRUE(at::isfinite(grad).all().item<bool>()) << TrajectoryModelName(model);
+    EXPECT_GT(grad[2].abs().sum().item<float>(), 1e-3) << TrajectoryModelName(model);
+    EXPECT_GT(grad[0].abs().sum().item<float>(), 1e-3) << TrajectoryModelName(model);
+    EXPECT_EQ(grad[1].abs().sum().item<float>(), 0.0f) << TrajectoryModelName(model);  // view 1 not in the batch
     // Every control pose receives a rotation gradient.
     for (int k = 0; k < options.NumControlPoses(); ++k) {
-      EXPECT_GT(grad[2][k].narrow(0, 0, 3).abs().sum().item<float>(), 0.0f) << model << k;
+      EXPECT_GT(grad[2][k].narrow(0, 0, 3).abs().sum().item<float>(), 0.0f) << TrajectoryModelName(model) << k;
     }
   }
 }
@@ -111,7 +111,7 @@ TEST(Trajectory, NumericGradientOfSlerpMatches) {
                                   at::kDouble).view({1, 2, 6}).set_requires_grad(true);
   auto f = [](const at::Tensor& c) {
     at::Tensor q, t;
-    InterpolateTrajectory("linear", c, at::tensor({0.3, 0.7}, at::kDouble), &q, &t);
+    InterpolateTrajectory(TrajectoryModel::kLinear, c, at::tensor({0.3, 0.7}, at::kDouble), &q, &t);
     return (QuatToRotationMatrix(q) * at::arange(9, at::kDouble).view({3, 3})).sum();
   };
   f(control).backward();
@@ -129,9 +129,9 @@ TEST(Trajectory, NumericGradientOfSlerpMatches) {
 
 TEST(Trajectory, OptionsAreChecked) {
   TrajectoryOptions options;
-  options.model = "spline";
-  EXPECT_THROW(options.Check(), UserError);
-  options.model = "linear";
+  EXPECT_THROW(ParseTrajectoryModel("spline"), UserError);
+  EXPECT_EQ(ParseTrajectoryModel("cubic"), TrajectoryModel::kCubic);
+  EXPECT_STREQ(TrajectoryModelName(ParseTrajectoryModel("linear")), "linear");
   options.num_virtual_cameras = 0;
   EXPECT_THROW(options.Check(), UserError);
   options.num_virtual_cameras = 7;
@@ -148,23 +148,23 @@ namespace wsnerf {
 namespace {
 
 TEST(CameraTrajectory, AnchorMiddleKeepsTheMiddleVirtualCameraAtThePose) {
-  for (const char* model : {"linear", "cubic"}) {
+  for (TrajectoryModel model : {TrajectoryModel::kLinear, TrajectoryModel::kCubic}) {
     TrajectoryOptions options;
     options.model = model;
     options.initial_noise = 0.05;
     CameraTrajectories trajectories(3, options, 7);
     const int mid = options.MiddleIndex();
     EXPECT_GT((trajectories.VirtualOffsetMatrix(1, mid) - at::eye(4, at::kDouble)).abs().max()
-                  .item<double>(), 1e-3) << model;
+                  .item<double>(), 1e-3) << TrajectoryModelName(model);
     trajectories.AnchorMiddle();
     const at::Tensor middle = trajectories.VirtualOffsetMatrix(1, mid);
     // Translation exactly, rotation exactly (linear) or to first order (cubic).
-    EXPECT_LT(middle.narrow(0, 0, 3).select(1, 3).abs().max().item<double>(), 1e-6) << model;
+    EXPECT_LT(middle.narrow(0, 0, 3).select(1, 3).abs().max().item<double>(), 1e-6) << TrajectoryModelName(model);
     EXPECT_LT((middle - at::eye(4, at::kDouble)).abs().max().item<double>(),
-              std::string(model) == "linear" ? 1e-6 : 5e-3) << model;
+              model == TrajectoryModel::kLinear ? 1e-6 : 5e-3) << TrajectoryModelName(model);
     // The blur itself (start vs end) is kept.
     EXPECT_GT((trajectories.VirtualOffsetMatrix(1, 0) - trajectories.VirtualOffsetMatrix(1, 6))
-                  .abs().max().item<double>(), 1e-2) << model;
+                  .abs().max().item<double>(), 1e-2) << TrajectoryModelName(model);
   }
 }
 

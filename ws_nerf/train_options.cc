@@ -22,6 +22,16 @@ void ReadArray3(JsonObjectReader& reader, const std::string& key, std::array<dou
 
 }  // namespace
 
+TrainingImages ParseTrainingImages(const std::string& name, const std::string& context) {
+  if (name == "blurry") return TrainingImages::kBlurry;
+  if (name == "sharp") return TrainingImages::kSharp;
+  throw UserError(context + " must be 'blurry' or 'sharp', got '" + name + "'");
+}
+
+const char* TrainingImagesName(TrainingImages images) {
+  return images == TrainingImages::kSharp ? "sharp" : "blurry";
+}
+
 void TrainerOptions::Check() const {
   WSNERF_USER_CHECK(iterations >= 1, "trainer.iterations must be >= 1, got ", iterations);
   sampler.Check();
@@ -33,9 +43,6 @@ void TrainerOptions::Check() const {
   WSNERF_USER_CHECK(!(blur_model && blur_kernel != BlurKernel::kNone),
                     "trainer.blur_model (BAD-NeRF trajectories) and trainer.blur_kernel '",
                     BlurKernelName(blur_kernel), "' are two blur models: choose one");
-  WSNERF_USER_CHECK(training_images == "blurry" || training_images == "sharp",
-                    "trainer.training_images must be 'blurry' or 'sharp', got '",
-                    training_images, "'");
   WSNERF_USER_CHECK(eval_samples_per_ray >= 0, "trainer.eval_samples_per_ray must be >= 0");
   CheckPositive(lr_mlp_init, "lr_mlp_init");
   CheckPositive(lr_mlp_final, "lr_mlp_final");
@@ -101,7 +108,7 @@ Json TrainerOptionsToJson(const TrainerOptions& o) {
                     {"ema_decay", o.occupancy.ema_decay},
                     {"warmup_steps", o.occupancy.warmup_steps},
                     {"update_every", o.occupancy.update_every}};
-  Json trajectory = {{"model", o.trajectory.model},
+  Json trajectory = {{"model", TrajectoryModelName(o.trajectory.model)},
                      {"num_virtual_cameras", o.trajectory.num_virtual_cameras},
                      {"anchor_middle", o.trajectory.anchor_middle},
                      {"initial_noise", o.trajectory.initial_noise}};
@@ -130,7 +137,7 @@ Json TrainerOptionsToJson(const TrainerOptions& o) {
           {"use_occupancy", o.use_occupancy},
           {"auto_bounds", o.auto_bounds},
           {"eval_samples_per_ray", o.eval_samples_per_ray},
-          {"training_images", o.training_images},
+          {"training_images", TrainingImagesName(o.training_images)},
           {"blur_model", o.blur_model},
           {"trajectory", trajectory},
           {"blur_kernel", BlurKernelName(o.blur_kernel)},
@@ -224,11 +231,17 @@ void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOpt
   r.Read("use_occupancy", &o->use_occupancy);
   r.Read("auto_bounds", &o->auto_bounds);
   r.Read("eval_samples_per_ray", &o->eval_samples_per_ray);
-  r.Read("training_images", &o->training_images);
+  {
+    std::string images = TrainingImagesName(o->training_images);
+    r.Read("training_images", &images);
+    o->training_images = ParseTrainingImages(images, context + ": training_images");
+  }
   r.Read("blur_model", &o->blur_model);
   {
     JsonObjectReader x = r.Child("trajectory");
-    x.Read("model", &o->trajectory.model);
+    std::string model = TrajectoryModelName(o->trajectory.model);
+    x.Read("model", &model);
+    o->trajectory.model = ParseTrajectoryModel(model, context + ": trajectory.model");
     x.Read("num_virtual_cameras", &o->trajectory.num_virtual_cameras);
     x.Read("anchor_middle", &o->trajectory.anchor_middle);
     x.Read("initial_noise", &o->trajectory.initial_noise);

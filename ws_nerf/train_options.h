@@ -16,6 +16,13 @@
 
 namespace wsnerf {
 
+// What the reconstruction loss compares with: "blurry" (the observations) or "sharp" (the sharp
+// GT of the training views, images_test/: the sharp-oracle upper bound).
+enum class TrainingImages { kBlurry, kSharp };
+// UserError naming `context` for anything but "blurry" or "sharp".
+TrainingImages ParseTrainingImages(const std::string& name, const std::string& context);
+const char* TrainingImagesName(TrainingImages images);
+
 struct TrainerOptions {
   // Optimizer steps.
   int64_t iterations = 2000;
@@ -33,9 +40,8 @@ struct TrainerOptions {
   bool auto_bounds = true;
   // Samples per ray when rendering test views (0 = same as training).
   int eval_samples_per_ray = 0;
-  // What the reconstruction loss compares with: "blurry" (the observations) or "sharp" (the
-  // sharp GT of the training views, images_test/: the sharp-oracle upper bound).
-  std::string training_images = "blurry";
+  // What the reconstruction loss compares with (JSON "training_images").
+  TrainingImages training_images = TrainingImages::kBlurry;
   // BAD-NeRF blur formation (virtual cameras along a learned exposure trajectory).
   bool blur_model = false;
   TrajectoryOptions trajectory;

@@ -117,7 +117,7 @@ Trainer::Trainer(const Scene& scene, const TrainerOptions& options, uint64_t see
                       blurry.size(0), " but its camera says ", view.camera.width, "x",
                       view.camera.height);
     blurry_.push_back(blurry);
-    if (options_.training_images == "sharp") {
+    if (options_.training_images == TrainingImages::kSharp) {
       WSNERF_USER_CHECK(!view.sharp_path.empty(), "scene ", scene_.root, ": training view '",
                         view.name,
                         "' has no sharp ground truth (images_test/); training on sharp images "

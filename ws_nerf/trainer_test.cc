@@ -356,7 +356,7 @@ TEST(Trainer, ResetFieldReinitialisesDeterministically) {
 TEST(Trainer, SharpTrainingNeedsGroundTruthOfEveryTrainingView) {
   Scene scene = BlurryScene();
   TrainerOptions options = SmallOptions();
-  options.training_images = "sharp";
+  options.training_images = TrainingImages::kSharp;
   EXPECT_NO_THROW(Trainer(scene, options, 1, ""));
   scene.views[scene.TrainIndices()[1]].sharp_path.clear();
   try {
@@ -369,7 +369,7 @@ TEST(Trainer, SharpTrainingNeedsGroundTruthOfEveryTrainingView) {
 
 TEST(Trainer, OptionsJsonRoundTripAndUnknownKeys) {
   TrainerOptions options = SmallOptions();
-  options.trajectory.model = "cubic";
+  options.trajectory.model = TrajectoryModel::kCubic;
   Json json = TrainerOptionsToJson(options);
   TrainerOptions back;
   ReadTrainerOptions(json, "test", &back);
@@ -379,6 +379,20 @@ TEST(Trainer, OptionsJsonRoundTripAndUnknownKeys) {
   Json bad = TrainerOptionsToJson(options);
   bad["iterations"] = 1.5;
   EXPECT_THROW(ReadTrainerOptions(bad, "test", &back), UserError);
+  // Names of enumerated options: unknown ones are errors that name the key.
+  for (const auto& [key, value] : std::vector<std::pair<std::string, std::string>>{
+           {"training_images", "sharpened"}, {"trajectory", "spline"}}) {
+    Json named = TrainerOptionsToJson(options);
+    if (key == "trajectory") named["trajectory"]["model"] = value;
+    else named[key] = value;
+    try {
+      ReadTrainerOptions(named, "test", &back);
+      ADD_FAILURE() << key << " accepted '" << value << "'";
+    } catch (const UserError& e) {
+      EXPECT_NE(std::string(e.what()).find("'" + value + "'"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  }
   EXPECT_NEAR(ExponentialDecay(5e-4, 5e-5, 50, 100), std::sqrt(5e-4 * 5e-5), 1e-12);
   EXPECT_DOUBLE_EQ(ExponentialDecay(5e-4, 5e-5, 100, 100), 5e-5);
 }

@@ -1,0 +1,192 @@
+#include "reports/quick_job.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <set>
+
+#include "core/error.h"
+#include "core/json_config.h"
+#include "core/progress.h"
+#include "datasets/generator.h"
+#include "reports/html_report.h"
+#include "reports/runner.h"
+#include "reports/tables.h"
+#ifdef WSNERF_HAVE_NAFNET
+#include "ws_nerf/deblur_training.h"
+#endif
+
+namespace wsnerf {
+namespace fs = std::filesystem;
+namespace {
+
+// The embedded default matrix of the main job: every method on the motion split (Table I) and
+// plain NeRF with no-reference metrics on the real-like split (sharp-oracle needs sharp GT,
+// which real-like does not have), trained on poses that COLMAP estimates from its blurry views,
+// as the paper's real captures were ("poses": "colmap": run once per scene content, cached
+// under runs/<matrix>/colmap/; a scene whose views do not register fails its job in the tables
+// and the rest of the matrix runs). Defocus and SB are left out of the default only to keep the
+// CPU job short; `--matrix` runs any other selection (configs/matrices/). The methods that need
+// the 2D executors get them from the train-deblur stage. Table II's ablation rows cost one
+// ws-nerf run each (~10 min here): `--matrix configs/matrices/quick_table2.json` adds them.
+constexpr const char* kQuickMatrix = R"({
+  "name": "quick",
+  "preset": "quick",
+  "datasets": [
+    {"name": "motion",  "root": "data/motion/test"},
+    {"name": "real",    "root": "data/real/test", "methods": ["nerf"], "poses": "colmap"}
+  ],
+  "methods": ["nerf", "bad-nerf", "deblur-nerf", "sharp-oracle", "deepdeblurrf", "ws-nerf"],
+  "seeds": [0]
+})";
+
+void Stage(const char* name, const char* what) { std::printf("\n== %s: %s\n", name, what); }
+
+void GenerateData(const QuickJobOptions& options, const fs::path& data) {
+  Stage("generate", "BlurRF-like scenes of the quick preset (motion, defocus, sb, real)");
+  if (GeneratedDataMatches(data.string(), options.preset, options.data_seed)) {
+    std::printf("data already generated (%s/generator.json matches preset %s, seed %llu): kept\n",
+                data.c_str(), options.preset.c_str(),
+                static_cast<unsigned long long>(options.data_seed));
+    return;
+  }
+  GeneratorOptions generator;
+  generator.preset = options.preset;
+  generator.seed = options.data_seed;
+  generator.out_dir = data.string();
+  const GeneratorResult result = Generate(generator);
+  std::printf("generated %zu scenes in %s; preview: %s\n", result.scenes.size(),
+              FormatDuration(result.seconds).c_str(), result.preview_path.c_str());
+}
+
+// Returns the executors' folder, or "" when none were trained (not needed or not built).
+std::string TrainExecutors(const QuickJobOptions& options, const fs::path& root,
+                           const MatrixSpec& spec) {
+  Stage("train-deblur", "2D executors (NAFNet N0 and Ng) on the training scenes");
+  if (!MatrixNeedsExecutors(spec)) {
+    std::printf("no method of the matrix needs them: skipped\n");
+    return "";
+  }
+#ifdef WSNERF_HAVE_NAFNET
+  TrainDeblurRequest request;
+  request.data_dir = (root / "data").string();
+  request.out_dir = (root / "executors" / options.preset).string();
+  request.preset = options.preset;
+  const TrainDeblurOutcome outcome = TrainDeblur(request);
+  std::printf("%s %s\n", outcome.skipped ? "executors already trained (kept):" : "executors:",
+              outcome.results_path.c_str());
+  return request.out_dir;
+#else
+  (void)options;
+  (void)root;
+  std::printf("NOT AVAILABLE: the NAFNet library is not built; methods that need the "
+              "executors (deepdeblurrf, ws-nerf and its ablations) are dropped.\n");
+  return "";
+#endif
+}
+
+}  // namespace
+
+void QuickJobOptions::Check() const {
+  WSNERF_USER_CHECK(!out_dir.empty(), "quick: --out must not be empty");
+  WSNERF_USER_CHECK(preset == "quick" || preset == "tiny", "quick: --preset must be quick or tiny (got '",
+                    preset, "')");
+  WSNERF_USER_CHECK(jobs >= 1, "quick: --jobs must be >= 1 (got ", jobs, ")");
+}
+
+MatrixSpec QuickMatrix(const std::string& preset, const std::string& out_dir) {
+  Json embedded = Json::parse(kQuickMatrix);
+  embedded["name"] = preset;
+  embedded["preset"] = preset;
+  return ParseMatrix(embedded, "embedded quick matrix", out_dir);
+}
+
+bool NeedsExecutors(const std::string& method) {
+  return method == "deepdeblurrf" || method.rfind("ws-nerf", 0) == 0;
+}
+
+bool MatrixNeedsExecutors(const MatrixSpec& spec) {
+  bool needs = std::any_of(spec.methods.begin(), spec.methods.end(), NeedsExecutors);
+  for (const MatrixDataset& d : spec.datasets) {
+    needs |= std::any_of(d.methods.begin(), d.methods.end(), NeedsExecutors);
+  }
+  return needs;
+}
+
+void DropMethodsNeedingExecutors(MatrixSpec* spec) {
+  auto drop = [](std::vector<std::string>* methods) {
+    methods->erase(std::remove_if(methods->begin(), methods->end(), NeedsExecutors),
+                   methods->end());
+  };
+  drop(&spec->methods);
+  std::vector<MatrixDataset> kept;
+  for (MatrixDataset& d : spec->datasets) {
+    const bool had_list = !d.methods.empty();
+    drop(&d.methods);
+    if (!had_list || !d.methods.empty()) kept.push_back(d);
+  }
+  spec->datasets = kept;
+}
+
+void UseExecutors(const std::string& executors_dir, MatrixSpec* spec) {
+  std::set<std::string> methods(spec->methods.begin(), spec->methods.end());
+  for (const MatrixDataset& d : spec->datasets) methods.insert(d.methods.begin(), d.methods.end());
+  for (const std::string& method : methods) {
+    if (NeedsExecutors(method)) {
+      spec->method_overrides[method].push_back("method_options.executors=" + executors_dir);
+    }
+  }
+}
+
+bool GeneratedDataMatches(const std::string& data_dir, const std::string& preset,
+                          uint64_t data_seed) {
+  const fs::path stamp = fs::path(data_dir) / "generator.json";
+  if (!fs::exists(stamp)) return false;
+  const Json j = ReadJsonFile(stamp.string());
+  return j.value("seed", uint64_t{0}) == data_seed && j.contains("preset") &&
+         j["preset"].is_object() && j["preset"].value("name", "") == preset;
+}
+
+QuickJobResult RunQuickJob(const QuickJobOptions& options) {
+  options.Check();
+  Progress timer("quick", 0);
+  const fs::path root = fs::absolute(options.out_dir);
+  std::printf("wsnerf quick: output in %s\n", root.c_str());
+  GenerateData(options, root / "data");
+
+  MatrixSpec spec = options.matrix_path.empty()
+                        ? QuickMatrix(options.preset, root.string())
+                        : ReadMatrixFile(options.matrix_path, root.string());
+  const std::string executors = TrainExecutors(options, root, spec);
+  if (executors.empty()) {
+    DropMethodsNeedingExecutors(&spec);
+  } else {
+    UseExecutors(executors, &spec);
+  }
+
+  Stage("bench", "the quick matrix (methods x scenes x seeds)");
+  RunnerOptions runner;
+  runner.runs_root = (root / "runs").string();
+  runner.jobs = options.jobs;
+  runner.models_dir = options.models_dir;
+  const std::vector<JobStatus> statuses = RunMatrix(spec, runner);
+  QuickJobResult result;
+  result.jobs_total = static_cast<int>(statuses.size());
+  for (const JobStatus& s : statuses) result.jobs_failed += s.state == JobState::kFailed;
+
+  Stage("tables", "Table I and Table II");
+  const std::string runs_dir = (root / "runs" / spec.name).string();
+  result.tables_dir = (root / "tables").string();
+  const std::optional<Json> paper = ReadPaperTables(options.paper_tables);
+  result.tables_markdown =
+      WriteTables(CollectResults(runs_dir), result.tables_dir, paper, CollectFailures(runs_dir));
+  std::printf("%s\ntables written to %s/ (md, tex, csv, per_scene.md)\n",
+              result.tables_markdown.c_str(), result.tables_dir.c_str());
+  result.report_path = WriteHtmlReport(runs_dir, result.tables_dir, paper, {}).path;
+  std::printf("report: %s (open it in a browser; self-contained)\n", result.report_path.c_str());
+  result.seconds = timer.ElapsedSeconds();
+  std::printf("quick finished in %s\n", FormatDuration(result.seconds).c_str());
+  return result;
+}
+
+}  // namespace wsnerf

@@ -1,0 +1,107 @@
+#include "reports/quick_job.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+
+#include "core/error.h"
+#include "core/json_config.h"
+#include "core/testing.h"
+
+namespace wsnerf {
+namespace {
+
+bool Has(const std::vector<std::string>& v, const std::string& s) {
+  return std::find(v.begin(), v.end(), s) != v.end();
+}
+
+TEST(QuickJobTest, EmbeddedMatrixTakesThePresetAndEstimatesTheRealSplitsPoses) {
+  const MatrixSpec spec = QuickMatrix("tiny", "/nonexistent/out");
+  EXPECT_EQ(spec.name, "tiny");
+  EXPECT_EQ(spec.preset, "tiny");
+  EXPECT_TRUE(Has(spec.methods, "ws-nerf"));
+  EXPECT_TRUE(Has(spec.methods, "nerf"));
+  ASSERT_EQ(spec.datasets.size(), 2u);
+  EXPECT_EQ(spec.datasets[0].name, "motion");
+  EXPECT_EQ(spec.datasets[1].name, "real");
+  EXPECT_EQ(spec.datasets[1].poses, PosesSource::kColmap);
+  EXPECT_EQ(spec.datasets[1].methods, std::vector<std::string>{"nerf"});
+  EXPECT_EQ(QuickMatrix("quick", "/x").preset, "quick");
+}
+
+TEST(QuickJobTest, ExecutorMethodsAreTheGuidedOnes) {
+  for (const char* m : {"deepdeblurrf", "ws-nerf", "ws-nerf/no-mamba", "ws-nerf/no-fusion"}) {
+    EXPECT_TRUE(NeedsExecutors(m)) << m;
+  }
+  for (const char* m : {"nerf", "bad-nerf", "deblur-nerf", "sharp-oracle", "external:ws"}) {
+    EXPECT_FALSE(NeedsExecutors(m)) << m;
+  }
+}
+
+MatrixSpec TwoDatasets() {
+  MatrixSpec spec;
+  spec.methods = {"nerf", "ws-nerf", "bad-nerf", "deepdeblurrf"};
+  MatrixDataset all, guided_only, mixed;
+  all.name = "motion";
+  guided_only.name = "defocus";
+  guided_only.methods = {"ws-nerf/no-mamba"};
+  mixed.name = "real";
+  mixed.methods = {"nerf", "ws-nerf/no-fusion"};
+  spec.datasets = {all, guided_only, mixed};
+  return spec;
+}
+
+TEST(QuickJobTest, WithoutExecutorsGuidedMethodsAndDatasetsLeftEmptyAreDropped) {
+  MatrixSpec spec = TwoDatasets();
+  EXPECT_TRUE(MatrixNeedsExecutors(spec));
+  DropMethodsNeedingExecutors(&spec);
+  EXPECT_EQ(spec.methods, (std::vector<std::string>{"nerf", "bad-nerf"}));
+  // "defocus" listed only a guided method: dropped, as its emptied list would mean every method.
+  ASSERT_EQ(spec.datasets.size(), 2u);
+  EXPECT_EQ(spec.datasets[0].name, "motion");
+  EXPECT_TRUE(spec.datasets[0].methods.empty());
+  EXPECT_EQ(spec.datasets[1].name, "real");
+  EXPECT_EQ(spec.datasets[1].methods, std::vector<std::string>{"nerf"});
+  EXPECT_FALSE(MatrixNeedsExecutors(spec));
+}
+
+TEST(QuickJobTest, ExecutorsReachEveryGuidedMethodIncludingDatasetOnlyOnes) {
+  MatrixSpec spec = TwoDatasets();
+  UseExecutors("/exec", &spec);
+  const std::string expected = "method_options.executors=/exec";
+  for (const char* m : {"ws-nerf", "deepdeblurrf", "ws-nerf/no-mamba", "ws-nerf/no-fusion"}) {
+    ASSERT_EQ(spec.method_overrides.count(m), 1u) << m;
+    EXPECT_EQ(spec.method_overrides[m], std::vector<std::string>{expected}) << m;
+  }
+  EXPECT_EQ(spec.method_overrides.count("nerf"), 0u);
+  EXPECT_EQ(spec.method_overrides.count("bad-nerf"), 0u);
+}
+
+TEST(QuickJobTest, GeneratedDataIsKeptOnlyForTheSamePresetAndSeed) {
+  const std::string dir = testing::MakeTempDir("quick_job_data");
+  EXPECT_FALSE(GeneratedDataMatches(dir, "quick", 0));  // no generator.json
+  WriteJsonFile(dir + "/generator.json", Json{{"seed", 3}, {"preset", {{"name", "quick"}}}});
+  EXPECT_TRUE(GeneratedDataMatches(dir, "quick", 3));
+  EXPECT_FALSE(GeneratedDataMatches(dir, "quick", 0));
+  EXPECT_FALSE(GeneratedDataMatches(dir, "tiny", 3));
+  WriteJsonFile(dir + "/generator.json", Json{{"seed", 3}, {"preset", "quick"}});
+  EXPECT_FALSE(GeneratedDataMatches(dir, "quick", 3));  // not the generator's layout: regenerate
+  std::filesystem::remove_all(dir);
+}
+
+TEST(QuickJobTest, OptionsAreChecked) {
+  QuickJobOptions options;
+  EXPECT_NO_THROW(options.Check());
+  options.preset = "paper";
+  EXPECT_THROW(options.Check(), UserError);
+  options.preset = "tiny";
+  options.jobs = 0;
+  EXPECT_THROW(options.Check(), UserError);
+  options.jobs = 1;
+  options.out_dir = "";
+  EXPECT_THROW(options.Check(), UserError);
+}
+
+}  // namespace
+}  // namespace wsnerf
