@@ -176,7 +176,7 @@ Json TrainingRecord(const TrainSummary& summary, const TrainerOptions& used) {
           {"near", used.render.near},
           {"far", used.render.far},
           {"contraction",
-           {{"type", used.field.contraction.type},
+           {{"type", ContractionTypeName(used.field.contraction.type)},
             {"center", used.field.contraction.center},
             {"half_extent", used.field.contraction.half_extent}}}};
 }

@@ -297,7 +297,7 @@ RegressReport Regress(const Baseline& baseline, const std::vector<RunRecord>& re
   std::set<std::string> seen;
   for (const BaselineCell& base : baseline.cells) {
     CellComparison cmp{base.Key(), base.method, base.dataset, base.scene, base.metric,
-                       {}, std::nullopt, std::nullopt, 0, "", false};
+                       {}, std::nullopt, std::nullopt, 0, Verdict::kOk, false};
     seen.insert(cmp.key);
     cmp.tolerance = ToleranceFor(tolerances, base.metric, !base.scene.empty());
     auto it = now_by_key.find(cmp.key);
@@ -314,7 +314,7 @@ RegressReport Regress(const Baseline& baseline, const std::vector<RunRecord>& re
     }
     if (cmp.seeds.size() < base.values.size()) {
       // A baseline seed the results lack is missing, even when other seeds compare.
-      cmp.verdict = "missing";
+      cmp.verdict = Verdict::kMissing;
       cmp.baseline = base.Mean();
       cmp.failed = !options.allow_missing;
       if (!cmp.seeds.empty()) {
@@ -324,8 +324,10 @@ RegressReport Regress(const Baseline& baseline, const std::vector<RunRecord>& re
       cmp.baseline = b / static_cast<double>(cmp.seeds.size());
       cmp.now = n / static_cast<double>(cmp.seeds.size());
       const double gain = (base.higher_is_better ? 1.0 : -1.0) * (*cmp.now - *cmp.baseline);
-      cmp.verdict = gain < -cmp.tolerance ? "WORSE" : gain > cmp.tolerance ? "better" : "ok";
-      cmp.failed = cmp.verdict == "WORSE";
+      cmp.verdict = gain < -cmp.tolerance  ? Verdict::kWorse
+                    : gain > cmp.tolerance ? Verdict::kBetter
+                                           : Verdict::kOk;
+      cmp.failed = cmp.verdict == Verdict::kWorse;
     }
     report.failures += cmp.failed;
     report.cells.push_back(cmp);
@@ -333,7 +335,7 @@ RegressReport Regress(const Baseline& baseline, const std::vector<RunRecord>& re
   for (const BaselineCell& c : now_cells) {
     if (seen.count(c.Key())) continue;
     CellComparison cmp{c.Key(), c.method, c.dataset, c.scene, c.metric, {}, std::nullopt,
-                       c.Mean(), 0, "new", false};
+                       c.Mean(), 0, Verdict::kNew, false};
     for (const auto& [seed, v] : c.values) {
       (void)v;
       cmp.seeds.push_back(seed);
@@ -390,13 +392,24 @@ RegressReport Regress(const Baseline& baseline, const std::vector<RunRecord>& re
   return report;
 }
 
+const char* VerdictName(Verdict verdict) {
+  switch (verdict) {
+    case Verdict::kOk: return "ok";
+    case Verdict::kBetter: return "better";
+    case Verdict::kWorse: return "WORSE";
+    case Verdict::kMissing: return "missing";
+    case Verdict::kNew: return "new";
+  }
+  return "?";
+}
+
 std::string RegressReport::Text() const {
   std::string out = fmt::format("{:<8} {:<16} {:<24} {:<10} {:<14} {:>12} {:>12} {:>11} {:>8}\n",
                                 "verdict", "metric", "method", "dataset", "scene", "baseline",
                                 "now", "delta", "tol");
   int unchanged = 0, compared = 0;
   for (const CellComparison& c : cells) {
-    if (c.verdict != "new" && c.verdict != "missing") ++compared;
+    if (c.verdict != Verdict::kNew && c.verdict != Verdict::kMissing) ++compared;
     const bool moved = !c.baseline || !c.now || *c.baseline != *c.now;
     if (!moved && !c.failed) {
       ++unchanged;
@@ -405,7 +418,7 @@ std::string RegressReport::Text() const {
     const std::string delta =
         c.baseline && c.now ? fmt::format("{:+.4g}", *c.now - *c.baseline) : std::string("-");
     out += fmt::format("{:<8} {:<16} {:<24} {:<10} {:<14} {:>12} {:>12} {:>11} {:>8.4g}\n",
-                       c.verdict, c.metric, c.method, c.dataset,
+                       VerdictName(c.verdict), c.metric, c.method, c.dataset,
                        c.scene.empty() ? "(all)" : c.scene, FormatValue(c.baseline),
                        FormatValue(c.now), delta, c.tolerance);
   }
@@ -426,7 +439,7 @@ Json RegressReport::ToJson() const {
     cells_json.push_back({{"method", c.method}, {"dataset", c.dataset}, {"scene", c.scene},
                           {"metric", c.metric}, {"seeds", c.seeds}, {"baseline", opt(c.baseline)},
                           {"now", opt(c.now)}, {"tolerance", c.tolerance},
-                          {"verdict", c.verdict}, {"failed", c.failed}});
+                          {"verdict", VerdictName(c.verdict)}, {"failed", c.failed}});
   Json reqs = Json::array();
   for (const RequirementCheck& r : requirements)
     reqs.push_back({{"requirement", r.text}, {"dataset", r.dataset},

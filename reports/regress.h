@@ -77,14 +77,21 @@ struct RegressOptions {
   void Check() const;                      // every tolerance finite and >= 0; requirements parse
 };
 
+enum class Verdict {
+  kOk,       // "ok": within tolerance
+  kBetter,   // "better": beyond tolerance in the metric's good direction
+  kWorse,    // "WORSE": beyond tolerance in its bad direction (a failure)
+  kMissing,  // "missing": in the baseline, not in the results, or a baseline seed lacking
+  kNew,      // "new": in the results only
+};
+const char* VerdictName(Verdict verdict);  // as printed and written: "ok", "better", "WORSE", ...
+
 struct CellComparison {
   std::string key, method, dataset, scene, metric;
   std::vector<uint64_t> seeds;         // compared seeds
   std::optional<double> baseline, now;
   double tolerance = 0;
-  // "ok" (within tolerance), "better" or "WORSE" (beyond it), "missing" (in the baseline, not in
-  // the results, or no common seed), "new" (in the results only)
-  std::string verdict;
+  Verdict verdict = Verdict::kOk;
   bool failed = false;
 };
 

@@ -162,7 +162,7 @@ TEST(RegressTest, SameResultsPassAndShiftsBeyondToleranceFailInTheMetricsDirecti
   // Within tolerance: passes, and the moved cells are listed.
   RegressReport small = Regress(base, Store(-0.15), {});
   EXPECT_TRUE(small.Passed()) << small.Text();
-  EXPECT_EQ(Find(small, "nerf", "", "psnr").verdict, "ok");
+  EXPECT_EQ(Find(small, "nerf", "", "psnr").verdict, Verdict::kOk);
   EXPECT_NE(small.Text().find("-0.15"), std::string::npos) << small.Text();
 
   // PSNR lower by 0.3 dB: worse (higher is better).
@@ -170,18 +170,18 @@ TEST(RegressTest, SameResultsPassAndShiftsBeyondToleranceFailInTheMetricsDirecti
   EXPECT_FALSE(psnr.Passed());
   EXPECT_EQ(psnr.failures, 3);  // the table cell and both scenes
   const CellComparison& c = Find(psnr, "nerf", "", "psnr");
-  EXPECT_EQ(c.verdict, "WORSE");
+  EXPECT_EQ(c.verdict, Verdict::kWorse);
   EXPECT_NEAR(*c.now - *c.baseline, -0.3, 1e-9);
   EXPECT_DOUBLE_EQ(c.tolerance, 0.2);
   EXPECT_EQ(c.seeds, (std::vector<uint64_t>{0, 1}));
   // PSNR higher: reported as better, passes.
   RegressReport up = Regress(base, Store(+0.3), {});
   EXPECT_TRUE(up.Passed());
-  EXPECT_EQ(Find(up, "nerf", "a", "psnr").verdict, "better");
+  EXPECT_EQ(Find(up, "nerf", "a", "psnr").verdict, Verdict::kBetter);
   // LPIPS higher by 0.02: worse (lower is better).
   RegressReport lpips = Regress(base, Store(0, 0.02), {});
   EXPECT_FALSE(lpips.Passed());
-  EXPECT_EQ(Find(lpips, "sharp-oracle", "b", "lpips_alex").verdict, "WORSE");
+  EXPECT_EQ(Find(lpips, "sharp-oracle", "b", "lpips_alex").verdict, Verdict::kWorse);
   // --tol overrides the baseline's tolerance.
   RegressOptions loose;
   loose.tolerances = ParseTolerances("psnr=0.5");
@@ -191,7 +191,7 @@ TEST(RegressTest, SameResultsPassAndShiftsBeyondToleranceFailInTheMetricsDirecti
   scenes.tolerances = ParseTolerances("scene.psnr=0.5");
   const RegressReport only_table = Regress(base, Store(-0.3), scenes);
   EXPECT_EQ(only_table.failures, 1);
-  EXPECT_EQ(Find(only_table, "nerf", "", "psnr").verdict, "WORSE");
+  EXPECT_EQ(Find(only_table, "nerf", "", "psnr").verdict, Verdict::kWorse);
 }
 
 TEST(RegressTest, MissingCellsFailUnlessAllowedAndNewCellsAreReported) {
@@ -203,7 +203,7 @@ TEST(RegressTest, MissingCellsFailUnlessAllowedAndNewCellsAreReported) {
   RegressReport r = Regress(base, fewer, {});
   EXPECT_FALSE(r.Passed());
   // Scene b lost seed 1: its cells are missing; the table cells lost a scene at seed 1 and moved.
-  EXPECT_EQ(Find(r, "nerf", "b", "psnr").verdict, "missing");
+  EXPECT_EQ(Find(r, "nerf", "b", "psnr").verdict, Verdict::kMissing);
   EXPECT_NE(r.Text().find("missing"), std::string::npos);
   RegressOptions allow;
   allow.allow_missing = true;
@@ -214,8 +214,8 @@ TEST(RegressTest, MissingCellsFailUnlessAllowedAndNewCellsAreReported) {
   more.push_back(Record("nerf", "a", 7, 5.0, 0.9));  // a bad extra seed is not compared
   more.push_back(Record("bad-nerf", "a", 0, 23, 0.2));
   RegressReport extra = Regress(base, more, {});
-  EXPECT_EQ(Find(extra, "bad-nerf", "a", "psnr").verdict, "new");
-  EXPECT_EQ(Find(extra, "nerf", "a", "psnr").verdict, "ok");
+  EXPECT_EQ(Find(extra, "bad-nerf", "a", "psnr").verdict, Verdict::kNew);
+  EXPECT_EQ(Find(extra, "nerf", "a", "psnr").verdict, Verdict::kOk);
   EXPECT_TRUE(extra.Passed()) << extra.Text();
 }
 

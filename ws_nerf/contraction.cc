@@ -4,18 +4,22 @@
 
 namespace wsnerf {
 
+ContractionType ParseContractionType(const std::string& name, const std::string& context) {
+  if (name == "aabb") return ContractionType::kAabb;
+  if (name == "mipnerf360") return ContractionType::kMipNerf360;
+  throw UserError(context + " must be \"aabb\" or \"mipnerf360\", got \"" + name + "\"");
+}
+
+const char* ContractionTypeName(ContractionType type) {
+  return type == ContractionType::kAabb ? "aabb" : "mipnerf360";
+}
+
 void ContractionOptions::Check() const {
-  WSNERF_USER_CHECK(type == "aabb" || type == "mipnerf360",
-                    "contraction.type must be \"aabb\" or \"mipnerf360\", got \"", type, "\"");
   for (int d = 0; d < 3; ++d) {
     WSNERF_USER_CHECK(std::isfinite(center[d]), "contraction.center[", d, "] is not finite");
     WSNERF_USER_CHECK(std::isfinite(half_extent[d]) && half_extent[d] > 0,
                       "contraction.half_extent[", d, "] must be > 0, got ", half_extent[d]);
   }
-}
-
-ContractionType ContractionOptions::Type() const {
-  return type == "aabb" ? ContractionType::kAabb : ContractionType::kMipNerf360;
 }
 
 at::Tensor Contract(const at::Tensor& positions, const ContractionOptions& options) {

@@ -18,17 +18,20 @@
 namespace wsnerf {
 
 enum class ContractionType { kAabb, kMipNerf360 };
+// "aabb" | "mipnerf360" (the config's contraction.type); UserError naming `context` otherwise.
+ContractionType ParseContractionType(const std::string& name,
+                                     const std::string& context = "contraction.type");
+const char* ContractionTypeName(ContractionType type);
 
 struct ContractionOptions {
-  // "aabb" or "mipnerf360".
-  std::string type = "mipnerf360";
+  ContractionType type = ContractionType::kMipNerf360;
   // Centre of the scene box (world units).
   std::array<double, 3> center = {0, 0, 0};
   // Half extent of the scene box per axis (world units, > 0).
   std::array<double, 3> half_extent = {1, 1, 1};
 
   void Check() const;
-  ContractionType Type() const;
+  ContractionType Type() const { return type; }
 };
 
 // Differentiable (libtorch ops) contraction of [N,3] world positions to [N,3] unit-cube coords.

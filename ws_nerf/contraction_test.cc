@@ -26,7 +26,7 @@ TEST(Contraction, MipNerf360MapsBoxLinearlyAndInfinityToFaces) {
 
 TEST(Contraction, ScalarKernelMatchesTensorVersion) {
   at::manual_seed(9);
-  for (const char* type : {"aabb", "mipnerf360"}) {
+  for (ContractionType type : {ContractionType::kAabb, ContractionType::kMipNerf360}) {
     ContractionOptions o;
     o.type = type;
     o.center = {0.1, -0.2, 0.3};
@@ -39,7 +39,7 @@ TEST(Contraction, ScalarKernelMatchesTensorVersion) {
       float p[3] = {x[i][0].item<float>(), x[i][1].item<float>(), x[i][2].item<float>()};
       float v[3];
       ContractPoint(p, o.Type(), c, h, v);
-      for (int d = 0; d < 3; ++d) EXPECT_EQ(v[d], u[i][d].item<float>()) << type << " " << i;
+      for (int d = 0; d < 3; ++d) EXPECT_EQ(v[d], u[i][d].item<float>()) << ContractionTypeName(type) << " " << i;
     }
   }
 }
@@ -55,9 +55,8 @@ TEST(Contraction, GradientIsFiniteEverywhere) {
 
 TEST(Contraction, CheckRejectsBadOptions) {
   ContractionOptions o;
-  o.type = "ndc";
-  EXPECT_THROW(o.Check(), UserError);
-  o = ContractionOptions();
+  EXPECT_THROW(ParseContractionType("ndc"), UserError);
+  EXPECT_EQ(ParseContractionType(ContractionTypeName(ContractionType::kAabb)), ContractionType::kAabb);
   o.half_extent[1] = 0;
   EXPECT_THROW(o.Check(), UserError);
 }

@@ -423,7 +423,7 @@ Json BootstrapRenders(DeblurData* data, NafNetImpl& n0, const DeblurTrainingOpti
 Json Validate(const DeblurData& data, NafNetImpl& n0, NafNetImpl& ng,
               const DeblurTrainingOptions& o, uint64_t seed, double* seconds) {
   const auto start = Clock::now();
-  const bool bootstrap = o.render_input == "bootstrap";
+  const bool bootstrap = o.render_input == RenderInput::kBootstrap;
   std::vector<std::string> columns = {"blurry", "n0", "ng_proxy", "ng_blurry"};
   if (bootstrap) columns.push_back("ng_bootstrap");
   std::map<std::string, std::map<std::string, double>> sums;  // split ("all") -> column -> sum
@@ -493,6 +493,16 @@ void ProxyRenderOptions::Check() const {
                     "proxy: blur_sigma_max must be <= 8, gain_max < 1, noise_std_max <= 0.5");
 }
 
+RenderInput ParseRenderInput(const std::string& name, const std::string& context) {
+  if (name == "proxy") return RenderInput::kProxy;
+  if (name == "bootstrap") return RenderInput::kBootstrap;
+  throw UserError(context + " must be 'proxy' or 'bootstrap', got '" + name + "'");
+}
+
+const char* RenderInputName(RenderInput input) {
+  return input == RenderInput::kBootstrap ? "bootstrap" : "proxy";
+}
+
 void DeblurTrainingOptions::Check() const {
   n0.Check();
   ng.Check();
@@ -514,8 +524,6 @@ void DeblurTrainingOptions::Check() const {
                     "beta1/beta2 must be in [0, 1)");
   CheckNonNegative(grad_clip_norm, "grad_clip_norm");
   WSNERF_USER_CHECK(validation_every >= 2, "validation_every must be >= 2");
-  WSNERF_USER_CHECK(render_input == "proxy" || render_input == "bootstrap",
-                    "render_input must be 'proxy' or 'bootstrap', got '", render_input, "'");
   proxy.Check();
   WSNERF_USER_CHECK(bootstrap_trainer.is_object(), "bootstrap_trainer must be an object");
   WSNERF_USER_CHECK(checkpoint_every >= 0 && log_every >= 1,
@@ -540,7 +548,7 @@ Json DeblurTrainingOptionsToJson(const DeblurTrainingOptions& o) {
               {"grad_clip_norm", o.grad_clip_norm},
               {"augment", o.augment},
               {"validation_every", o.validation_every},
-              {"render_input", o.render_input},
+              {"render_input", RenderInputName(o.render_input)},
               {"proxy",
                {{"blur_sigma_max", p.blur_sigma_max},
                 {"shift_max", p.shift_max},
@@ -573,7 +581,11 @@ void ReadDeblurTrainingOptions(const Json& json, const std::string& context,
   reader.Read("grad_clip_norm", &o->grad_clip_norm);
   reader.Read("augment", &o->augment);
   reader.Read("validation_every", &o->validation_every);
-  reader.Read("render_input", &o->render_input);
+  {
+    std::string input = RenderInputName(o->render_input);
+    reader.Read("render_input", &input);
+    o->render_input = ParseRenderInput(input, context + ": render_input");
+  }
   {
     JsonObjectReader proxy = reader.Child("proxy");
     proxy.Read("blur_sigma_max", &o->proxy.blur_sigma_max);
@@ -693,8 +705,7 @@ void TrainDeblurRequest::Check() const {
   WSNERF_USER_CHECK(!out_dir.empty(), "train-deblur: --out is required");
   WSNERF_USER_CHECK(fs::is_directory(data_dir), data_dir, ": data folder not found");
   DeblurPreset(preset);
-  WSNERF_USER_CHECK(render_input.empty() || render_input == "proxy" || render_input == "bootstrap",
-                    "train-deblur: --render-input must be proxy or bootstrap");
+  if (!render_input.empty()) ParseRenderInput(render_input, "train-deblur: --render-input");
 }
 
 std::vector<std::string> FindDeblurTrainingScenes(const std::string& data_dir) {
@@ -738,7 +749,7 @@ Json ResolveDeblurConfig(const TrainDeblurRequest& request) {
   DeblurTrainingOptions resolved;
   ReadDeblurTrainingOptions(options, "--set", &resolved);
   resolved.Check();
-  if (resolved.render_input == "bootstrap") {
+  if (resolved.render_input == RenderInput::kBootstrap) {
     // Complete the field options so that the hash covers everything the fit depends on.
     resolved.bootstrap_trainer =
         TrainerOptionsToJson(BootstrapTrainerOptions(resolved.bootstrap_trainer));
@@ -869,7 +880,7 @@ TrainDeblurOutcome TrainDeblur(const TrainDeblurRequest& request) {
   const auto load_start = Clock::now();
   std::vector<std::string> scenes = config.at("scenes").get<std::vector<std::string>>();
   DeblurData data = LoadDeblurData(config.at("data_dir"), scenes, options.validation_every,
-                                   options.render_input == "bootstrap");
+                                   options.render_input == RenderInput::kBootstrap);
   for (const DeblurView& v : data.views) {
     WSNERF_USER_CHECK(
         v.blurry.size(1) >= options.crop_size && v.blurry.size(2) >= options.crop_size, v.scene,
@@ -881,7 +892,7 @@ TrainDeblurOutcome TrainDeblur(const TrainDeblurRequest& request) {
       "train-deblur: {} scenes, {} training / {} validation views, preset {}, render input {}, "
       "config {}",
       scenes.size(), data.train.size(), data.validation.size(), request.preset,
-      options.render_input, hash.substr(0, 12));
+      RenderInputName(options.render_input), hash.substr(0, 12));
 
   // Initial weights from the seed (on a resume the checkpoint overwrites them).
   const at::Device device(options.device);
@@ -899,7 +910,7 @@ TrainDeblurOutcome TrainDeblur(const TrainDeblurRequest& request) {
 
   double bootstrap_seconds = 0;
   Json bootstrap = nullptr;
-  if (options.render_input == "bootstrap") {
+  if (options.render_input == RenderInput::kBootstrap) {
     bootstrap = BootstrapRenders(&data, *n0, options, seed, dir, &bootstrap_seconds);
   }
   StageSummary ng_summary = StageTrainer("ng", 1, *ng, options.ng_steps, options.n0_steps, data,
@@ -937,7 +948,7 @@ TrainDeblurOutcome TrainDeblur(const TrainDeblurRequest& request) {
       {"data_dir", config.at("data_dir")},
       {"preset", request.preset},
       {"seed", seed},
-      {"render_input", options.render_input},
+      {"render_input", RenderInputName(options.render_input)},
       {"validation", validation},
       {"training",
        {{"n0", StageJson(n0_summary)},

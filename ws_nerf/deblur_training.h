@@ -38,6 +38,12 @@
 
 namespace wsnerf {
 
+// Ng's render input during training (see the top of this file): "proxy" or "bootstrap".
+enum class RenderInput { kProxy, kBootstrap };
+// UserError naming `context` for any other name.
+RenderInput ParseRenderInput(const std::string& name, const std::string& context = "render_input");
+const char* RenderInputName(RenderInput input);
+
 // How the proxy render input of Ng is made from the sharp GT crop. The ranges are wide enough
 // to cover the renders of a field early in training, not only a converged one: Ng is asked to
 // refine D from those at the first DeepDeblurRF cycle boundaries. Measured on the quick motion
@@ -81,8 +87,7 @@ struct DeblurTrainingOptions {
   bool augment = true;
   // Hold out every k-th training view of each scene (>= 2).
   int validation_every = 7;
-  // Ng's render input: "proxy" or "bootstrap".
-  std::string render_input = "proxy";
+  RenderInput render_input = RenderInput::kProxy;
   ProxyRenderOptions proxy;
   // For "bootstrap": the radiance-field trainer options (ws_nerf/train_options.h JSON, merged
   // over the defaults).

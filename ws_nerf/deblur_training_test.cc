@@ -73,8 +73,8 @@ TEST(DeblurTraining, OptionsPresetsAndJson) {
   o.crop_size = 40;  // not a multiple of 16
   EXPECT_THROW(o.Check(), UserError);
   o = DeblurPreset("tiny");
-  o.render_input = "oracle";
-  EXPECT_THROW(o.Check(), UserError);
+  EXPECT_THROW(ReadDeblurTrainingOptions(Json{{"render_input", "oracle"}}, "t", &o), UserError);
+  EXPECT_EQ(ParseRenderInput(RenderInputName(RenderInput::kBootstrap)), RenderInput::kBootstrap);
   o = DeblurPreset("tiny");
   o.ng.in_channels = 3;
   EXPECT_THROW(o.Check(), UserError);

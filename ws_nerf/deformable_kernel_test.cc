@@ -157,7 +157,7 @@ FieldOptions TinyField() {
   f.density_hidden_width = 16;
   f.color_hidden_width = 16;
   f.precision = "fp32";
-  f.contraction.type = "aabb";
+  f.contraction.type = ContractionType::kAabb;
   f.contraction.center = {0, 0, 2};
   f.contraction.half_extent = {3, 3, 3};
   return f;

@@ -25,6 +25,16 @@ class TruncExpFunction : public torch::autograd::Function<TruncExpFunction> {
 
 }  // namespace
 
+DensityActivation ParseDensityActivation(const std::string& name, const std::string& context) {
+  if (name == "trunc_exp") return DensityActivation::kTruncExp;
+  if (name == "softplus") return DensityActivation::kSoftplus;
+  throw UserError(context + " must be \"trunc_exp\" or \"softplus\", got \"" + name + "\"");
+}
+
+const char* DensityActivationName(DensityActivation activation) {
+  return activation == DensityActivation::kSoftplus ? "softplus" : "trunc_exp";
+}
+
 void FieldOptions::Check() const {
   encoding.Check();
   contraction.Check();
@@ -42,9 +52,6 @@ void FieldOptions::Check() const {
                     "field.color_hidden_layers must be in [0, 8], got ", color_hidden_layers);
   WSNERF_USER_CHECK(sh_degree >= 1 && sh_degree <= 4, "field.sh_degree must be in [1, 4], got ",
                     sh_degree);
-  WSNERF_USER_CHECK(density_activation == "trunc_exp" || density_activation == "softplus",
-                    "field.density_activation must be \"trunc_exp\" or \"softplus\", got \"",
-                    density_activation, "\"");
   WSNERF_USER_CHECK(std::isfinite(density_bias), "field.density_bias must be finite");
   CheckPrecisionName(precision, "trainer.precision");
 }
@@ -84,7 +91,7 @@ at::Tensor RadianceField::DensityTrunk(const at::Tensor& unit_positions) {
 at::Tensor RadianceField::Activate(const at::Tensor& raw) const {
   // Float32 from here on (a no-op on the float32 path): exp amplifies rounding errors.
   at::Tensor x = raw.to(at::kFloat) + options_.density_bias;
-  if (options_.density_activation == "softplus") return at::softplus(x);
+  if (options_.density_activation == DensityActivation::kSoftplus) return at::softplus(x);
   return TruncExpFunction::apply(x);
 }
 

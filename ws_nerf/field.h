@@ -20,6 +20,13 @@
 
 namespace wsnerf {
 
+// Density activation: "trunc_exp" (exp, gradient clamped at 15, as instant-ngp) or "softplus".
+enum class DensityActivation { kTruncExp, kSoftplus };
+// UserError naming `context` for any other name.
+DensityActivation ParseDensityActivation(const std::string& name,
+                                         const std::string& context = "field.density_activation");
+const char* DensityActivationName(DensityActivation activation);
+
 struct FieldOptions {
   // Hash grid (tcnn semantics). CPU presets use a smaller table (log2 14-17).
   HashEncodingOptions encoding;
@@ -36,8 +43,7 @@ struct FieldOptions {
   int color_hidden_layers = 2;
   // Degree of the spherical harmonics of the view direction (4 = 16 coefficients), 1..5.
   int sh_degree = 4;
-  // Density activation: "trunc_exp" (exp, gradient clamped at 15, as instant-ngp) or "softplus".
-  std::string density_activation = "trunc_exp";
+  DensityActivation density_activation = DensityActivation::kTruncExp;
   // Added to the raw density output before the activation (nerfacc ngp.py uses -1).
   double density_bias = -1.0;
   // Precision of the MLPs' matrix products: "auto" (bf16 where the CPU has native bf16 and

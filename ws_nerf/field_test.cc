@@ -76,9 +76,9 @@ TEST(RadianceField, CheckRejectsBadOptions) {
   FieldOptions o = TinyField();
   o.sh_degree = 7;
   EXPECT_THROW(o.Check(), UserError);
-  o = TinyField();
-  o.density_activation = "relu";
-  EXPECT_THROW(RadianceField{o}, UserError);
+  EXPECT_THROW(ParseDensityActivation("relu"), UserError);
+  EXPECT_EQ(ParseDensityActivation(DensityActivationName(DensityActivation::kSoftplus)),
+            DensityActivation::kSoftplus);
 }
 
 }  // namespace

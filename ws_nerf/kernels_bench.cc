@@ -92,7 +92,7 @@ void BM_CompositingFwdBwd(benchmark::State& state) {
 FieldOptions BenchField(Precision precision) {
   FieldOptions o;
   o.encoding = BenchEncoding();
-  o.contraction.type = "aabb";
+  o.contraction.type = ContractionType::kAabb;
   o.precision = PrecisionName(precision);
   return o;
 }

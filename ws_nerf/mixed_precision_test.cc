@@ -80,7 +80,7 @@ FieldOptions ParityField(const std::string& precision) {
   o.encoding.max_resolution = 256;
   // Features of order 1 (not tcnn's 1e-4), so that the MLPs see inputs as a trained field does.
   o.encoding.init_scale = 0.5;
-  o.contraction.type = "aabb";
+  o.contraction.type = ContractionType::kAabb;
   o.precision = precision;
   return o;
 }

@@ -39,7 +39,7 @@ TEST(RayMarching, FusedMatchesReferenceWithAndWithoutGrid) {
   mo.near = 0.2;
   mo.far = 4.0;
   mo.max_samples = 48;
-  for (const char* type : {"aabb", "mipnerf360"}) {
+  for (ContractionType type : {ContractionType::kAabb, ContractionType::kMipNerf360}) {
     ContractionOptions c;
     c.type = type;
     c.half_extent = {1.0, 1.0, 1.0};
@@ -53,7 +53,7 @@ TEST(RayMarching, FusedMatchesReferenceWithAndWithoutGrid) {
       ExpectSame(a, b);
       EXPECT_GT(a.NumSamples(), 0);
       // Only the grid (or leaving the aabb box) removes samples; mipnerf360 covers all space.
-      if (use_grid || std::string(type) == "aabb") {
+      if (use_grid || type == ContractionType::kAabb) {
         EXPECT_LT(a.NumSamples(), 300 * 48);
       }
     }
@@ -83,7 +83,7 @@ TEST(RayMarching, ThreadCountsGiveIdenticalResults) {
   MarchOptions mo;
   mo.far = 3.0;
   ContractionOptions c;
-  c.type = "aabb";
+  c.type = ContractionType::kAabb;
   at::Tensor occ = (at::rand({16 * 16 * 16}) > 0.5).to(at::kByte);
   const int saved = at::get_num_threads();
   at::Tensor jitter = at::rand({2000});

@@ -19,7 +19,7 @@ FieldOptions TinyField() {
   o.density_hidden_width = 32;
   o.color_hidden_width = 32;
   o.color_hidden_layers = 1;
-  o.contraction.type = "aabb";
+  o.contraction.type = ContractionType::kAabb;
   return o;
 }
 

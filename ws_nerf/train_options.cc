@@ -83,14 +83,14 @@ Json TrainerOptionsToJson(const TrainerOptions& o) {
         {"per_level_scale", e.per_level_scale},
         {"init_scale", e.init_scale}}},
       {"contraction",
-       {{"type", c.type}, {"center", ToJson(c.center)}, {"half_extent", ToJson(c.half_extent)}}},
+       {{"type", ContractionTypeName(c.type)}, {"center", ToJson(c.center)}, {"half_extent", ToJson(c.half_extent)}}},
       {"geo_features", o.field.geo_features},
       {"density_hidden_width", o.field.density_hidden_width},
       {"density_hidden_layers", o.field.density_hidden_layers},
       {"color_hidden_width", o.field.color_hidden_width},
       {"color_hidden_layers", o.field.color_hidden_layers},
       {"sh_degree", o.field.sh_degree},
-      {"density_activation", o.field.density_activation},
+      {"density_activation", DensityActivationName(o.field.density_activation)},
       {"density_bias", o.field.density_bias}};
   Json render = {{"near", o.render.near},
                  {"far", o.render.far},
@@ -188,7 +188,9 @@ void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOpt
     }
     {
       JsonObjectReader c = f.Child("contraction");
-      c.Read("type", &o->field.contraction.type);
+      std::string type = ContractionTypeName(o->field.contraction.type);
+      c.Read("type", &type);
+      o->field.contraction.type = ParseContractionType(type, context + ": field.contraction.type");
       ReadArray3(c, "center", &o->field.contraction.center);
       ReadArray3(c, "half_extent", &o->field.contraction.half_extent);
       c.Finish();
@@ -199,7 +201,12 @@ void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOpt
     f.Read("color_hidden_width", &o->field.color_hidden_width);
     f.Read("color_hidden_layers", &o->field.color_hidden_layers);
     f.Read("sh_degree", &o->field.sh_degree);
-    f.Read("density_activation", &o->field.density_activation);
+    {
+      std::string activation = DensityActivationName(o->field.density_activation);
+      f.Read("density_activation", &activation);
+      o->field.density_activation =
+          ParseDensityActivation(activation, context + ": field.density_activation");
+    }
     f.Read("density_bias", &o->field.density_bias);
     f.Finish();
   }
