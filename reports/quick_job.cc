@@ -27,8 +27,9 @@ namespace {
 // under runs/<matrix>/colmap/; a scene whose views do not register fails its job in the tables
 // and the rest of the matrix runs). Defocus and SB are left out of the default only to keep the
 // CPU job short; `--matrix` runs any other selection (configs/matrices/). The methods that need
-// the 2D executors get them from the train-deblur stage. Table II's ablation rows cost one
-// ws-nerf run each (~10 min here): `--matrix configs/matrices/quick_table2.json` adds them.
+// the 2D executors get them from the train-deblur stage. Table II (ws-nerf's three ablations)
+// is on the motion scene at seed 0; `--matrix configs/matrices/quick_table2.json` adds seeds 1
+// and 2 of Table II, `configs/matrices/full.json` everything else.
 constexpr const char* kQuickMatrix = R"({
   "name": "quick",
   "preset": "quick",
@@ -36,7 +37,8 @@ constexpr const char* kQuickMatrix = R"({
     {"name": "motion",  "root": "data/motion/test"},
     {"name": "real",    "root": "data/real/test", "methods": ["nerf"], "poses": "colmap"}
   ],
-  "methods": ["nerf", "bad-nerf", "deblur-nerf", "sharp-oracle", "deepdeblurrf", "ws-nerf"],
+  "methods": ["nerf", "bad-nerf", "deblur-nerf", "sharp-oracle", "deepdeblurrf", "ws-nerf",
+              "ws-nerf/no-world-state", "ws-nerf/no-mamba", "ws-nerf/no-fusion"],
   "seeds": [0]
 })";
 

@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "core/json_config.h"
 #include "core/testing.h"
+#include "methods/method_registry.h"
 
 namespace wsnerf {
 namespace {
@@ -28,6 +29,14 @@ TEST(QuickJobTest, EmbeddedMatrixTakesThePresetAndEstimatesTheRealSplitsPoses) {
   EXPECT_EQ(spec.datasets[1].poses, PosesSource::kColmap);
   EXPECT_EQ(spec.datasets[1].methods, std::vector<std::string>{"nerf"});
   EXPECT_EQ(QuickMatrix("quick", "/x").preset, "quick");
+}
+
+TEST(QuickJobTest, EmbeddedMatrixRunsEveryNativeMethodForTablesOneAndTwo) {
+  // Table I needs every method, Table II ws-nerf's three ablations: a method added to the
+  // registry and forgotten here fails this test.
+  const MatrixSpec spec = QuickMatrix("quick", "/x");
+  for (const MethodInfo& method : Methods()) EXPECT_TRUE(Has(spec.methods, method.name)) << method.name;
+  EXPECT_EQ(spec.methods.size(), Methods().size());
 }
 
 TEST(QuickJobTest, ExecutorMethodsAreTheGuidedOnes) {

@@ -44,9 +44,17 @@ struct DampingOptions {
   // EMA factor beta of Rbar_t = beta Rbar_{t-1} + (1 - beta) R_t; 0.9 averages about the last
   // ten control steps, long enough to ride out one noisy reward, short enough to see a trend.
   double beta = 0.9;
-  // Damp when Rbar_t < epsilon ("near-zero reward threshold"). 0: damp when the smoothed
-  // quality is falling; a small positive value would also damp when progress merely stalls.
-  double epsilon = 0.0;
+  // Damp when Rbar_t < epsilon (the paper's "near-zero reward threshold" of a guard "to prevent
+  // over-correction during late-stage optimization"), in reward units (NIQE points per control
+  // step for the default -NIQE reward; rescale for another Q, like delta). 1 damps once the
+  // smoothed gain stalls under one NIQE point per control step, not only when the quality falls.
+  // Measured on the quick motion scene (3 seeds, README): with epsilon 0 the reward never fell,
+  // damping never fired, and the guide kept pulling the field toward the 2D estimate, which by
+  // then was worse than the field's own render: 20.11 +- 0.05 dB against bad-nerf's 20.35; with
+  // epsilon 1 damping starts at ~60% of training and ws-nerf gives 20.42 +- 0.06 (paired +0.07
+  // dB over bad-nerf on every seed). With epsilon 100 (guide only during warm-up) seed 0 gave
+  // 20.34: the early guide helps, the late one hurts.
+  double epsilon = 1.0;
   // Number W of most recent rewards (R_t included) whose variance is compared with delta. 8
   // control steps: enough values for a variance, still a local oscillation measure.
   int variance_window = 8;

@@ -14,23 +14,27 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// Options where only the trigger under test can fire and warm-up is off.
+// Options where only the EMA trigger can fire, at epsilon 0 (damping means "the smoothed
+// reward is falling", which keeps the hand-computed sequences below short), warm-up off.
 DampingOptions EmaOnly() {
   DampingOptions o;
+  o.epsilon = 0.0;
   o.delta = kInf;
   o.warmup_fraction = 0.0;
   return o;
 }
 
 TEST(DampingTest, SteadyPositiveRewardNeverDamps) {
+  // Default options (epsilon 1, delta 1): a steady gain of 1.5 reward units per control step is
+  // progress, neither a stall nor an oscillation.
   DampingOptions o;
   o.warmup_fraction = 0.0;
   Damping damping(o);
   for (int t = 0; t < 50; ++t) {
-    EXPECT_FALSE(damping.Update(0.5, 100 + t, 200));
+    EXPECT_FALSE(damping.Update(1.5, 100 + t, 200));
     EXPECT_DOUBLE_EQ(damping.Confidence(0.7), 0.7);
   }
-  EXPECT_DOUBLE_EQ(damping.rbar(), 0.5);
+  EXPECT_DOUBLE_EQ(damping.rbar(), 1.5);
   EXPECT_DOUBLE_EQ(damping.variance(), 0.0);
   EXPECT_EQ(damping.control_steps(), 50);
   EXPECT_EQ(damping.damping_start_step(), -1);
@@ -57,10 +61,35 @@ TEST(DampingTest, TriggersWhenTheEmaFallsUnderEpsilon) {
   for (int k = 1; k <= 6; ++k) EXPECT_EQ(earlier.Update(-1.0, 10 + k, 100), k == 6) << k;
 }
 
+TEST(DampingTest, StalledPositiveRewardDampsAtTheDefaultEpsilon) {
+  // The guard against late over-correction: the reward stays positive (the field still
+  // improves a little) but the gain stalls. Rbar starts at 3 and after k rewards of 0.5 is
+  // 0.5 + 2.5 * 0.9^k: 1.0147 at k = 15, 0.9633 at k = 16, so the default epsilon of 1 damps
+  // from the 16th stalled reward on (the variance trigger is off here; with it on, the jump
+  // from 3 to 0.5 alone would count as oscillation).
+  DampingOptions o;
+  ASSERT_EQ(o.epsilon, 1.0);
+  o.delta = kInf;
+  o.warmup_fraction = 0.0;
+  Damping damping(o);
+  EXPECT_FALSE(damping.Update(3.0, 0, 100));
+  for (int k = 1; k <= 20; ++k) {
+    const bool damped = damping.Update(0.5, k, 100);
+    EXPECT_NEAR(damping.rbar(), 0.5 + 2.5 * std::pow(0.9, k), 1e-12) << k;
+    EXPECT_EQ(damped, k >= 16) << k;
+  }
+  EXPECT_EQ(damping.damping_start_step(), 16);
+  // At epsilon 0 the same stall never damps: only a falling reward would.
+  o.epsilon = 0.0;
+  Damping falling_only(o);
+  for (int k = 0; k <= 20; ++k) EXPECT_FALSE(falling_only.Update(k == 0 ? 3.0 : 0.5, k, 100));
+}
+
 TEST(DampingTest, TriggersWhenTheVarianceExceedsDelta) {
   // Rewards alternating 3, -1: the EMA stays positive (it starts at 3 and tends to ~1), but
   // the population variance of {3, -1} is 4 > delta = 1 from the second reward on.
   DampingOptions o;
+  o.epsilon = 0.0;  // the calm sequence's EMA (~1) must not trigger: only the variance is tested
   o.variance_window = 4;
   o.delta = 1.0;
   o.warmup_fraction = 0.0;
@@ -171,6 +200,7 @@ TEST(DampingTest, RoutingMovesTowardTheConservativeExpertWhileDamped) {
 
 TEST(DampingTest, StateRoundTripIsBitIdentical) {
   DampingOptions o;
+  o.epsilon = 0.0;  // with rewards of |R| < 1.2 the default epsilon would damp almost always
   o.warmup_fraction = 0.1;
   o.variance_window = 5;
   o.delta = 0.5;
