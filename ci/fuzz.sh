@@ -12,10 +12,12 @@
 #
 # The matrix reader (reports/) needs the whole engine below it; it is built only with
 # WSNERF_FUZZ_ALL=1 (the full tree under clang: about as long as the main build).
-# Environment: WSNERF_FUZZ_JOBS (default 2), WSNERF_FUZZ_TARGETS (space-separated subset).
+# Environment: WSNERF_FUZZ_JOBS (default 2), WSNERF_FUZZ_TARGETS (space-separated subset),
+# WSNERF_FUZZ_NICE (niceness of the build and the fuzzers, default 19: they yield to other work).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-60}
+niceness=${WSNERF_FUZZ_NICE:-19}
 build=${WSNERF_FUZZ_BUILD_DIR:-build-fuzz}
 jobs=${WSNERF_FUZZ_JOBS:-2}
 folders="datasets"
@@ -24,7 +26,7 @@ cxx=$(command -v clang++-14 || command -v clang++)
 cc=$(command -v clang-14 || command -v clang)
 mkdir -p "$build"
 start=$(date +%s)
-nice -n 19 cmake -S . -B "$build" -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_C_COMPILER="$cc" \
+nice -n "$niceness" cmake -S . -B "$build" -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_C_COMPILER="$cc" \
   -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g1" \
   -DCMAKE_CXX_FLAGS="-fno-sanitize-recover=all" \
   -DWSNERF_FUZZ=ON -DWSNERF_SANITIZE=address,undefined \
@@ -34,7 +36,7 @@ all_targets="npy_fuzz safetensors_fuzz mat_file_fuzz json_config_fuzz image_io_f
 if [[ "${WSNERF_FUZZ_ALL:-0}" == 1 ]]; then all_targets="$all_targets matrix_fuzz"; fi
 targets=${WSNERF_FUZZ_TARGETS:-$all_targets}
 # shellcheck disable=SC2086
-nice -n 19 cmake --build "$build" -j"$jobs" --target $targets
+nice -n "$niceness" cmake --build "$build" -j"$jobs" --target $targets
 echo "fuzz: build $(( $(date +%s) - start )) s"
 
 # libtorch and OpenMP keep process-lifetime allocations: leak checks would only report those.
@@ -49,7 +51,7 @@ for t in $targets; do
   mkdir -p "$work"
   log=$build/logs/$t.log
   rc=0
-  nice -n 19 "$build/fuzz/$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=3072 \
+  nice -n "$niceness" "$build/fuzz/$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=3072 \
     -print_final_stats=1 -artifact_prefix="$build/artifacts/$t-" "$work" "$seeds" >"$log" 2>&1 || rc=$?
   execs=$(grep -oE 'stat::number_of_executed_units: *[0-9]+' "$log" | grep -oE '[0-9]+$' | tail -1)
   last=$(grep -E '^#[0-9]+' "$log" | tail -1)

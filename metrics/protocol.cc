@@ -280,8 +280,10 @@ std::string EvaluationSummary::Table() const {
     }
     out += "\n";
   };
-  for (const auto& [id, values] : rows_) {
-    row(id, [&](const std::string& m) -> std::optional<double> {
+  for (const auto& entry : rows_) {
+    // entry.second, not a structured binding: clang before 16 cannot capture one in a lambda.
+    const auto& values = entry.second;
+    row(entry.first, [&](const std::string& m) -> std::optional<double> {
       auto it = values.find(m);
       return it == values.end() ? std::nullopt : it->second;
     });

@@ -381,7 +381,11 @@ void WritePlotPng(const std::vector<PlotPanel>& panels, const std::string& title
                   const std::string& path, const PlotOptions& options) {
   options.Check();
   WSNERF_CHECK(!panels.empty(), "a plot needs at least one panel");
-  const auto [width, height] = PlotImageSize(static_cast<int>(panels.size()), options);
+  // Named copies, not a structured binding: the lambda below uses them, and clang before 16
+  // refuses to capture structured bindings (the fuzz build uses clang 14).
+  const std::pair<int, int> size = PlotImageSize(static_cast<int>(panels.size()), options);
+  const int width = size.first;
+  const int height = size.second;
   const int columns = std::min(options.columns, static_cast<int>(panels.size()));
   std::lock_guard<std::mutex> lock(PlplotMutex());
   // PLplot calls exit() when plinit cannot find its device: ask for the driver first.
