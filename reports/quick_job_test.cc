@@ -35,7 +35,9 @@ TEST(QuickJobTest, EmbeddedMatrixRunsEveryNativeMethodForTablesOneAndTwo) {
   // Table I needs every method, Table II ws-nerf's three ablations: a method added to the
   // registry and forgotten here fails this test.
   const MatrixSpec spec = QuickMatrix("quick", "/x");
-  for (const MethodInfo& method : Methods()) EXPECT_TRUE(Has(spec.methods, method.name)) << method.name;
+  for (const MethodInfo& method : Methods()) {
+    EXPECT_TRUE(Has(spec.methods, method.name)) << method.name;
+  }
   EXPECT_EQ(spec.methods.size(), Methods().size());
 }
 
