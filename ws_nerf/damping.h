@@ -51,9 +51,9 @@ struct DampingOptions {
   // Measured on the quick motion scene (3 seeds, README): with epsilon 0 the reward never fell,
   // damping never fired, and the guide kept pulling the field toward the 2D estimate, which by
   // then was worse than the field's own render: 20.11 +- 0.05 dB against bad-nerf's 20.35; with
-  // epsilon 1 damping starts at ~60% of training and ws-nerf gives 20.42 +- 0.06 (paired +0.07
-  // dB over bad-nerf on every seed). With epsilon 100 (guide only during warm-up) seed 0 gave
-  // 20.34: the early guide helps, the late one hurts.
+  // epsilon 1 damping starts at step ~325 of 600 and ws-nerf gives 20.42 +- 0.05 (+0.05 to
+  // +0.09 dB over bad-nerf, seed by seed). With epsilon 100 (guide only during warm-up) seed 0
+  // gave 20.34: the early guide helps, the late one hurts.
   double epsilon = 1.0;
   // Number W of most recent rewards (R_t included) whose variance is compared with delta. 8
   // control steps: enough values for a variance, still a local oscillation measure.
