@@ -159,11 +159,31 @@ TEST(Calibration, SsimMatlabMatchesTheDirectReferenceOnTheTid2013Pairs) {
 
 NiqeModel OfficialModel() { return ReadNiqeModel(testing::SharedData("niqe/modelparameters.mat")); }
 
-TEST(Calibration, NiqeOfficialMatlabOnI04) {
-  const at::Tensor img = ReadImage(testing::SharedData("iqa_calibration/dist/I04.bmp")).data;
-  const double q = Niqe(img, OfficialModel());
-  std::printf("{\"calibration\":\"niqe_I04\",\"ours\":%.12f,\"reference\":3.65492152353770}\n", q);
-  EXPECT_NEAR(q, 3.65492152353770, 1e-4 * 3.65492152353770);
+// The official MATLAB release's NIQE (computequality.m, rgb2gray) of the five TID2013 images, as
+// published in chaofengc/IQA-PyTorch ResultsCalibra/results_official.csv (row "niqe").
+// Measured relative errors (MSCN exactly 0 where it is round-off): I04 4.9e-13, I03 -4.87e-4,
+// I06 -3.55e-4, I08 +5.65e-3, I19 +3.51e-3. The bounds are about 1.4x those. I03, I06, I08
+// and I19 hold 3251, 1249, 4056 and 55654 pixels whose MSCN value is round-off (constant 7x7
+// windows); MATLAB leaves a value there whose sign depends on its filter's summation order, so
+// no exact match is expected on them. Before (a separable filter's round-off kept) the errors
+// were +2.4e-3, +3.5e-4, +9.7e-3, +5.0e-2: I03, I08 and I19 fail these bounds.
+TEST(Calibration, NiqeOfficialMatlabOnTid2013) {
+  struct Case {
+    const char* image;
+    double official, rel_tol;
+  };
+  const Case cases[] = {{"I04", 3.65492152353770, 1e-9},
+                        {"I03", 15.7536293917814, 7e-4},
+                        {"I06", 3.23547743716998, 5e-4},
+                        {"I08", 3.18403333858339, 8e-3},
+                        {"I19", 8.63519663862637, 5e-3}};
+  for (const Case& c : cases) {
+    const std::string path = testing::SharedData(std::string("iqa_calibration/dist/") + c.image + ".bmp");
+    const double q = Niqe(ReadImage(path).data, OfficialModel());
+    std::printf("{\"calibration\":\"niqe_%s\",\"ours\":%.12f,\"reference\":%.14f,\"rel\":%.3e}\n",
+                c.image, q, c.official, q / c.official - 1.0);
+    EXPECT_NEAR(q, c.official, c.rel_tol * c.official) << c.image;
+  }
 }
 
 TEST(Calibration, NiqeBaboonYcbcr) {
@@ -172,12 +192,12 @@ TEST(Calibration, NiqeBaboonYcbcr) {
   o.gray = NiqeGray::kYcbcrY;
   const double q = Niqe(img, OfficialModel(), o);
   std::printf("{\"calibration\":\"niqe_baboon_y\",\"ours\":%.10f,\"reference\":5.72957338}\n", q);
-  // The reference is BasicSR's quoted MATLAB R2021a value (notes/metrics.md 3), not a run of
-  // ours. Measured: 5.7297110765, 1.377e-4 above it (2.4e-5 relative); the cause is not found
-  // (I04 with rgb2gray matches to 1e-12, so it is in the Y input or in the step issue 14 item 7
-  // looks for). The bound is 2.2x that: the model's covariance scaled by 1.001 moves NIQE by
-  // 1.9e-3 and fails here (the earlier 1e-3 relative bound, 5.7e-3, let it through).
-  EXPECT_NEAR(q, 5.72957338, 3e-4);
+  // The reference is BasicSR's quoted MATLAB R2021a value (notes/metrics.md 3), given to 8
+  // digits. Measured: 5.7295738841, 5.0e-7 above it (9e-8 relative). With the round-off MSCN
+  // values of its constant windows kept (before issue 14 item 7) it was 5.7297110765, 1.4e-4
+  // above: this bound (2x the measured error) fails that, and would fail a model covariance
+  // scaled by 1.00001 (1.001 was measured to move NIQE by 1.9e-3 here).
+  EXPECT_NEAR(q, 5.72957338, 1e-6);
 }
 
 TEST(Calibration, NiqeFitOnReferencesRanksDistortedWorse) {

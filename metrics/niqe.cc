@@ -44,6 +44,14 @@ cv::Mat NiqeKernel1d() {
   return k / sum;
 }
 
+// Where im - mu is within this many units of round-off of im, the MSCN value is taken as exactly
+// 0, its value in exact arithmetic. That happens in windows of constant intensity (or exactly
+// symmetric ones), where any filter leaves +-1e-14 whose sign depends on its summation order;
+// the AGGD fits count such a value on the left, the right or nowhere by that sign alone, which
+// moved NIQE by up to 5% (TID2013 I19) between filter implementations. Real differences of
+// an 8-bit image are >= 1.6e-4 (the Gaussian's corner weight), 1e9 times larger.
+constexpr double kMscnRoundOff = 1e-12;
+
 // MSCN coefficients and the local sigma (computeMSCN of the release, C = 1).
 void Mscn(const cv::Mat& im, cv::Mat* structdis, cv::Mat* sigma) {
   static const cv::Mat kernel = NiqeKernel1d();
@@ -61,7 +69,9 @@ void Mscn(const cv::Mat& im, cv::Mat* structdis, cv::Mat* sigma) {
     double* pd = structdis->ptr<double>(r);
     for (int c = 0; c < im.cols; ++c) {
       ps[c] = std::sqrt(std::abs(pm2[c] - pm[c] * pm[c]));
-      pd[c] = (pi[c] - pm[c]) / (ps[c] + 1.0);
+      const double centred = pi[c] - pm[c];
+      const bool round_off = std::abs(centred) <= kMscnRoundOff * std::max(1.0, std::abs(pi[c]));
+      pd[c] = round_off ? 0.0 : centred / (ps[c] + 1.0);
     }
   }
 }
@@ -440,6 +450,16 @@ Eigen::MatrixXd NiqeFeatures(const Eigen::MatrixXd& gray, int block_size,
     if (scale == 1) im = MatlabImresizeBicubic(im, 0.5);
   }
   return feats;
+}
+
+Eigen::MatrixXd NiqeMscn(const Eigen::MatrixXd& gray) {
+  cv::Mat structdis, sigma;
+  Mscn(ToMat(gray), &structdis, &sigma);
+  Eigen::MatrixXd out(gray.rows(), gray.cols());
+  for (int r = 0; r < structdis.rows; ++r) {
+    for (int c = 0; c < structdis.cols; ++c) out(r, c) = structdis.at<double>(r, c);
+  }
+  return out;
 }
 
 double NiqeFromGray(const Eigen::MatrixXd& gray, const NiqeModel& model, int block_size) {

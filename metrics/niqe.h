@@ -56,6 +56,10 @@ Eigen::MatrixXd NiqeGrayImage(const at::Tensor& hwc, NiqeGray gray);
 Eigen::MatrixXd NiqeFeatures(const Eigen::MatrixXd& gray, int block_size,
                              std::vector<double>* sharpness = nullptr);
 
+// The MSCN coefficients (im - mu) / (sigma + 1) of a 0..255 gray image, exactly 0 where im - mu
+// is round-off (constant windows). Exposed for tests.
+Eigen::MatrixXd NiqeMscn(const Eigen::MatrixXd& gray);
+
 // NIQE of an image (HxWx3 or HxWx1, [0,1]). Throws UserError for images smaller than one block,
 // non-finite values, or images whose features are all undefined (e.g. constant images).
 double Niqe(const at::Tensor& hwc, const NiqeModel& model, const NiqeOptions& options = {});

@@ -21,6 +21,26 @@ double NormalQuantile(double p) {
   return 0.5 * (lo + hi);
 }
 
+TEST(NiqeMscn, ConstantAndSymmetricWindowsAreExactlyZero) {
+  // Left half a textured pattern, right half constant 249 (TID2013 I06 has 1096 such pixels; the
+  // separable filter left +1e-14 on every one of them before, counted on the AGGD's right side).
+  Eigen::MatrixXd im(24, 40);
+  for (int r = 0; r < 24; ++r) {
+    for (int c = 0; c < 40; ++c) im(r, c) = c < 20 ? (r * 7 + c * 13) % 37 + 100 : 249;
+  }
+  // A horizontal linear ramp in rows 0..11 of columns 8..16: its Gaussian mean equals the centre.
+  for (int r = 0; r < 12; ++r) {
+    for (int c = 8; c <= 16; ++c) im(r, c) = 60 + c;
+  }
+  const Eigen::MatrixXd mscn = NiqeMscn(im);
+  for (int r = 0; r < 24; ++r) {
+    for (int c = 23; c < 40; ++c) EXPECT_EQ(mscn(r, c), 0.0) << r << "," << c;  // window flat
+  }
+  for (int r = 0; r < 9; ++r) EXPECT_EQ(mscn(r, 12), 0.0) << r;  // window spans only the ramp
+  EXPECT_NE(mscn(18, 5), 0.0);   // textured
+  EXPECT_LT(mscn(10, 19), 0.0);  // 121 beside three columns of 249: under its local mean
+}
+
 TEST(Aggd, GaussianSampleGivesShapeTwo) {
   const int n = 20001;
   std::vector<double> v(n);
