@@ -44,12 +44,13 @@ cv::Mat NiqeKernel1d() {
   return k / sum;
 }
 
-// Where im - mu is within this many units of round-off of im, the MSCN value is taken as exactly
-// 0, its value in exact arithmetic. That happens in windows of constant intensity (or exactly
-// symmetric ones), where any filter leaves +-1e-14 whose sign depends on its summation order;
-// the AGGD fits count such a value on the left, the right or nowhere by that sign alone, which
-// moved NIQE by up to 5% (TID2013 I19) between filter implementations. Real differences of
-// an 8-bit image are >= 1.6e-4 (the Gaussian's corner weight), 1e9 times larger.
+// |im - mu| at or below this fraction of max(1, |im|) is round-off, and the MSCN value there is
+// exactly 0, its value in exact arithmetic. That happens in windows of constant intensity (or
+// exactly symmetric ones), where any filter leaves +-1e-14 whose sign its summation order
+// decides; the AGGD fits count such a value on the left, the right or nowhere by that sign
+// alone, which moved NIQE by up to 5% (TID2013 I19) between filter implementations. Measured
+// on the five TID2013 images (relative to max(1, |im|)): the values zeroed are at most 5.6e-16,
+// the smallest kept is 8.7e-11; the threshold sits 1800x above the one and 87x below the other.
 constexpr double kMscnRoundOff = 1e-12;
 
 // MSCN coefficients and the local sigma (computeMSCN of the release, C = 1).
