@@ -42,6 +42,16 @@ constexpr const char* kQuickMatrix = R"({
   "seeds": [0]
 })";
 
+// The quick preset trains 2048 pixels per step at 48 samples per ray; the main job halves the
+// pixels and marches 32 samples, so that its 10 jobs fit the README's bar (20 minutes and 4 GB
+// on 2 cores after the build). Measured on the quick motion test scene, seed 0, one thread:
+// ws-nerf 770 s -> 208 s (hooks 98 s), 20.37 -> 19.61 dB; bad-nerf 465 -> 109 s, 20.29 ->
+// 19.48; nerf 75 -> 25 s, 19.48 -> 19.15 (4 patches at 48 samples: ws-nerf 309 s, 19.71 dB).
+// The order ws-nerf > bad-nerf > nerf holds at both sizes; configs/matrices/quick_table2.json
+// and full.json carry the same overrides (a test checks), so their runs extend this job's.
+const std::vector<std::string> kQuickBudgetOverrides = {"sampler.num_patches=4",
+                                                        "render.max_samples_per_ray=32"};
+
 void Stage(const char* name, const char* what) { std::printf("\n== %s: %s\n", name, what); }
 
 void GenerateData(const QuickJobOptions& options, const fs::path& data) {
@@ -96,10 +106,13 @@ void QuickJobOptions::Check() const {
   WSNERF_USER_CHECK(jobs >= 1, "quick: --jobs must be >= 1 (got ", jobs, ")");
 }
 
+const std::vector<std::string>& QuickBudgetOverrides() { return kQuickBudgetOverrides; }
+
 MatrixSpec QuickMatrix(const std::string& preset, const std::string& out_dir) {
   Json embedded = Json::parse(kQuickMatrix);
   embedded["name"] = preset;
   embedded["preset"] = preset;
+  if (preset == "quick") embedded["overrides"] = kQuickBudgetOverrides;
   return ParseMatrix(embedded, "embedded quick matrix", out_dir);
 }
 
@@ -167,6 +180,10 @@ QuickJobResult RunQuickJob(const QuickJobOptions& options) {
   }
 
   Stage("bench", "the quick matrix (methods x scenes x seeds)");
+  std::string overrides;
+  for (const std::string& o : spec.overrides) overrides += " --set " + o;
+  std::printf("training preset %s%s%s\n", spec.preset.c_str(),
+              overrides.empty() ? "" : ", for every job:", overrides.c_str());
   RunnerOptions runner;
   runner.runs_root = (root / "runs").string();
   runner.jobs = options.jobs;

@@ -41,6 +41,21 @@ TEST(QuickJobTest, EmbeddedMatrixRunsEveryNativeMethodForTablesOneAndTwo) {
   EXPECT_EQ(spec.methods.size(), Methods().size());
 }
 
+TEST(QuickJobTest, TheQuickPresetRunsWithTheBudgetOverridesAndTheMatrixFilesAgree) {
+  EXPECT_EQ(QuickMatrix("quick", "/x").overrides, QuickBudgetOverrides());
+  EXPECT_TRUE(QuickMatrix("tiny", "/x").overrides.empty());
+  // quick_table2.json and full.json extend the main job's runs (same matrix name, so its done
+  // cells are kept): with other overrides their seed-0 cells would be another configuration in
+  // the same run folders.
+  for (const char* file : {"quick_table2.json", "full.json"}) {
+    const MatrixSpec spec =
+        ReadMatrixFile(std::string(WSNERF_SOURCE_DIR) + "/configs/matrices/" + file, "/x");
+    EXPECT_EQ(spec.name, "quick") << file;
+    EXPECT_EQ(spec.preset, "quick") << file;
+    EXPECT_EQ(spec.overrides, QuickBudgetOverrides()) << file;
+  }
+}
+
 TEST(QuickJobTest, ExecutorMethodsAreTheGuidedOnes) {
   for (const char* m : {"deepdeblurrf", "ws-nerf", "ws-nerf/no-mamba", "ws-nerf/no-fusion"}) {
     EXPECT_TRUE(NeedsExecutors(m)) << m;
