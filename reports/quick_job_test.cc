@@ -54,6 +54,13 @@ TEST(QuickJobTest, TheQuickPresetRunsWithTheBudgetOverridesAndTheMatrixFilesAgre
     EXPECT_EQ(spec.preset, "quick") << file;
     EXPECT_EQ(spec.overrides, QuickBudgetOverrides()) << file;
   }
+  // quick_preset.json reproduces the README's seed tables at the preset itself: another name,
+  // or its runs would supersede the main job's.
+  const MatrixSpec preset = ReadMatrixFile(
+      std::string(WSNERF_SOURCE_DIR) + "/configs/matrices/quick_preset.json", "/x");
+  EXPECT_NE(preset.name, "quick");
+  EXPECT_EQ(preset.preset, "quick");
+  EXPECT_TRUE(preset.overrides.empty());
 }
 
 TEST(QuickJobTest, ExecutorMethodsAreTheGuidedOnes) {
