@@ -22,13 +22,20 @@ if(WSNERF_WITH_TESTS)
   include(GoogleTest)
 endif()
 
-# Folders in the dependency order of SPEC section 1. A folder joins the build once it has code.
+# Folders in the dependency order of SPEC section 1 (each links only folders before it).
 add_subdirectory(core)
-set(WSNERF_FOLDERS "metrics;datasets;ws_nerf;methods;baselines_adapters;reports" CACHE STRING
+set(WSNERF_ALL_FOLDERS metrics datasets engine networks ws_nerf methods baselines_adapters reports)
+set(WSNERF_FOLDERS "${WSNERF_ALL_FOLDERS}" CACHE STRING
     "Folders above core/ to build (a subset speeds up work on one folder)")
-foreach(dir ${WSNERF_FOLDERS})
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+foreach(dir ${WSNERF_ALL_FOLDERS})
+  if(dir IN_LIST WSNERF_FOLDERS)
     add_subdirectory(${dir})
+  else()
+    wsnerf_not_built("${dir}/ is not in WSNERF_FOLDERS")
   endif()
 endforeach()
 add_subdirectory(apps)
+
+get_property(_wsnerf_not_built GLOBAL PROPERTY WSNERF_NOT_BUILT)
+string(REPLACE ";" "\n" _wsnerf_not_built_lines "${_wsnerf_not_built}")
+file(WRITE ${CMAKE_BINARY_DIR}/not_built.txt "${_wsnerf_not_built_lines}")

@@ -31,7 +31,7 @@ std::vector<std::string> ExpectedSubcommands() {
 #ifdef WSNERF_HAVE_METRICS
   names.push_back("niqe-fit");
 #endif
-#ifdef WSNERF_HAVE_NAFNET
+#ifdef WSNERF_HAVE_NETWORKS
   names.push_back("train-deblur");
 #endif
 #ifdef WSNERF_HAVE_METHODS

@@ -19,7 +19,7 @@ const std::vector<Command>& Commands() {
 #ifdef WSNERF_HAVE_METRICS
       {"niqe-fit", "Fit a NIQE pristine model from a folder of sharp images", RunNiqeFitCommand},
 #endif
-#ifdef WSNERF_HAVE_NAFNET
+#ifdef WSNERF_HAVE_NETWORKS
       {"train-deblur", "Train the NAFNet executors N0 and Ng on the generator's training scenes",
        RunTrainDeblurCommand},
 #endif

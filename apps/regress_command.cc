@@ -4,10 +4,13 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <set>
+#include <string>
 
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "core/atomic_file.h"
+#include "core/environment.h"
 #include "core/error.h"
 #include "reports/regress.h"
 
@@ -41,6 +44,9 @@ int RunRegressCommand(int argc, char** argv) {
   app.add_flag("--allow-missing", options.allow_missing,
                "A baseline cell missing from the results is reported, not a failure");
   app.add_option("--out", out, "Also write the comparison as JSON here");
+  std::string produced_by;
+  app.add_option("--produced-by", produced_by,
+                 "With --write-baseline: the command line that produced the runs (recorded)");
   return ParseAndRun(app, argc, argv, [&]() -> int {
     WSNERF_USER_CHECK(!baseline_path.empty() || !write_path.empty(),
                       "regress: pass --baseline FILE (compare) or --write-baseline FILE");
@@ -51,7 +57,13 @@ int RunRegressCommand(int argc, char** argv) {
     WSNERF_USER_CHECK(!records.empty(), "--results '", results, "': no results.json below it");
     if (!write_path.empty()) {
       Baseline baseline;
-      baseline.source = std::filesystem::absolute(results).lexically_normal().string();
+      std::set<std::string> commits;
+      for (const RunRecord& r : records)
+        commits.insert(r.results.value("environment", Json::object()).value("git_commit", "unknown"));
+      baseline.source = {{"results", results},
+                         {"command", produced_by},
+                         {"runs_git_commits", commits},
+                         {"written_by", {{"version", ProjectVersion()}, {"git_commit", GitCommit()}}}};
       baseline.tolerances = options.tolerances;
       baseline.requirements = requirements;
       baseline.cells = BuildCells(records);

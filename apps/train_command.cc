@@ -9,10 +9,10 @@
 
 #include "apps/cli.h"
 #include "apps/commands.h"
+#include "engine/trainer/train_presets.h"
+#include "engine/trainer/trainer.h"
 #include "methods/method_registry.h"
-#include "methods/presets.h"
 #include "methods/run_method.h"
-#include "ws_nerf/trainer.h"
 
 namespace wsnerf {
 

@@ -1,5 +1,5 @@
 // wsnerf train-deblur: trains the 2D executors N0 and Ng (NAFNet) on the generator's training
-// scenes into a run folder (ws_nerf/deblur_training.h): config.json, checkpoints/,
+// scenes into a run folder (networks/deblur_training.h): config.json, checkpoints/,
 // telemetry.jsonl, log.txt, n0.safetensors, ng.safetensors and results.json (last, atomic).
 // A folder whose results.json has the same config hash is done; an interrupted run resumes.
 
@@ -9,7 +9,7 @@
 
 #include "apps/cli.h"
 #include "apps/commands.h"
-#include "ws_nerf/deblur_training.h"
+#include "networks/deblur_training.h"
 
 namespace wsnerf {
 

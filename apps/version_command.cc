@@ -10,9 +10,7 @@
 #include "apps/commands.h"
 #include "core/environment.h"
 #include "core/process.h"
-#ifdef WSNERF_HAVE_WS_NERF
-#include "ws_nerf/mixed_precision.h"
-#endif
+#include "engine/field/mixed_precision.h"
 
 namespace wsnerf {
 namespace {
@@ -44,9 +42,7 @@ int RunVersionCommand(int argc, char** argv) {
     info["openimageio"] = OIIO_VERSION_STRING;
     info["ceres"] = CERES_VERSION_STRING;
     info["colmap"] = colmap.empty() ? "not found" : colmap;
-#ifdef WSNERF_HAVE_WS_NERF
     info["precision"] = PrecisionJson("auto");
-#endif
 #if defined(WSNERF_HAVE_CUDA)
     info["cuda_build"] = true;
 #else
@@ -66,12 +62,10 @@ int RunVersionCommand(int argc, char** argv) {
     std::printf("  threads      %d\n", NumThreads());
     std::printf("  pools        %s\n", ThreadPoolSettings().c_str());
     std::printf("  device       cpu\n");
-#ifdef WSNERF_HAVE_WS_NERF
     std::printf("  MLP matmuls  auto -> %s (cpu native bf16 %s, oneDNN %s)\n",
                 info["precision"]["resolved"].get<std::string>().c_str(),
                 info["precision"]["cpu_native_bf16"].get<bool>() ? "yes" : "no",
                 info["precision"]["onednn"].get<bool>() ? "yes" : "no");
-#endif
     return kExitOk;
   });
 }

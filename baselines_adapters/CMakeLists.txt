@@ -18,8 +18,5 @@ wsnerf_test(wsnerf_baselines_adapters_e2e_test
   SOURCES adapters_e2e_test.cc
   DEPS wsnerf_core
   LABELS e2e
-  TIMEOUT 300)
-if(TARGET wsnerf_baselines_adapters_e2e_test)
-  target_compile_definitions(wsnerf_baselines_adapters_e2e_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
-  add_dependencies(wsnerf_baselines_adapters_e2e_test wsnerf)
-endif()
+  TIMEOUT 300
+  RUNS_WSNERF)

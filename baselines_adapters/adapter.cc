@@ -1,14 +1,11 @@
 #include "baselines_adapters/adapter.h"
 
-#include <fcntl.h>
 #include <fnmatch.h>
 #include <sys/resource.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
-#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -18,8 +15,9 @@
 #include "core/environment.h"
 #include "core/error.h"
 #include "core/image_io.h"
+#include "core/natural_sort.h"
 #include "core/process.h"
-#include "core/sha256.h"
+#include "core/run_folder.h"
 #include "datasets/colmap_scene.h"
 #include "datasets/scene_io.h"
 #include "metrics/evaluate_renders.h"
@@ -28,8 +26,6 @@
 namespace wsnerf {
 namespace fs = std::filesystem;
 namespace {
-
-constexpr const char* kSuperseded = "superseded";
 
 std::string ConfigPath(const std::string& dir) { return (fs::path(dir) / "config.json").string(); }
 std::string ResultsPath(const std::string& dir) { return (fs::path(dir) / "results.json").string(); }
@@ -93,58 +89,22 @@ void AppendToFile(const std::string& path, const std::string& text) {
   out << text;
 }
 
-// Runs `command` with /bin/sh -c in `cwd`, stdout and stderr appended to `log`; the exit status
-// (128 + signal when killed).
+// Runs `command` with /bin/sh -c in `cwd`, stdin /dev/null, stdout and stderr appended to
+// `log`; the exit status (128 + signal when killed, 126 when the log cannot be opened, 127 when
+// the shell cannot start).
 int RunShell(const std::string& command, const std::string& cwd, const std::string& log) {
-  std::fflush(nullptr);
-  const pid_t pid = fork();
-  WSNERF_USER_CHECK(pid >= 0, "cannot fork to run: ", command);
-  if (pid == 0) {
-    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-    if (fd < 0) _exit(126);
-    dup2(fd, 1);
-    dup2(fd, 2);
-    close(fd);
-    const int devnull = open("/dev/null", O_RDONLY);
-    if (devnull >= 0) {
-      dup2(devnull, 0);
-      close(devnull);
-    }
-    if (chdir(cwd.c_str()) != 0) _exit(127);
-    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
+  LaunchOptions options;
+  options.argv = {"/bin/sh", "-c", command};
+  options.cwd = cwd;
+  options.stdin_from = StdinFrom::kNull;
+  options.output_to = OutputTo::kAppendToLog;
+  options.log_path = log;
+  try {
+    return RunProcess(options).exit_code;
+  } catch (const LaunchError& e) {
+    WSNERF_USER_CHECK(e.stage() != LaunchStage::kFork, "cannot fork to run: ", command);
+    return e.stage() == LaunchStage::kOpenLog ? 126 : 127;
   }
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) return -1;
-  }
-  if (WIFEXITED(status)) return WEXITSTATUS(status);
-  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
-  return -1;
-}
-
-// Natural order: digit runs compare as numbers (ours_7000 < ours_30000).
-bool NaturalLess(const std::string& a, const std::string& b) {
-  size_t i = 0, j = 0;
-  while (i < a.size() && j < b.size()) {
-    if (std::isdigit(static_cast<unsigned char>(a[i])) && std::isdigit(static_cast<unsigned char>(b[j]))) {
-      size_t i2 = i, j2 = j;
-      while (i2 < a.size() && std::isdigit(static_cast<unsigned char>(a[i2]))) ++i2;
-      while (j2 < b.size() && std::isdigit(static_cast<unsigned char>(b[j2]))) ++j2;
-      const std::string na = a.substr(i, i2 - i), nb = b.substr(j, j2 - j);
-      const std::string ta = na.substr(std::min(na.find_first_not_of('0'), na.size()));
-      const std::string tb = nb.substr(std::min(nb.find_first_not_of('0'), nb.size()));
-      if (ta.size() != tb.size()) return ta.size() < tb.size();
-      if (ta != tb) return ta < tb;
-      i = i2;
-      j = j2;
-      continue;
-    }
-    if (a[i] != b[j]) return a[i] < b[j];
-    ++i;
-    ++j;
-  }
-  return a.size() - i < b.size() - j;
 }
 
 // Folders matching an absolute pattern whose components may hold * ? [...] (fnmatch).
@@ -226,32 +186,17 @@ Resolved Resolve(const AdapterJob& job) {
 }
 
 // Makes the run directory hold this config: a run of another config is moved into
-// superseded/<hash>/ (--supersede) or refused.
+// superseded/<hash>/ (--supersede, the adapters' only way out; no log line) or refused. A
+// config.json that already holds this config is left as it is (its export may be in use).
 void ClaimRunDir(const AdapterJob& job, const Resolved& r) {
-  const std::string dir = job.out_dir;
-  const std::string path = ConfigPath(dir);
-  if (fs::exists(path)) {
-    std::string existing;
-    try {
-      existing = ReadJsonFile(path).value("config_hash", std::string());
-    } catch (const std::exception&) {
-    }
-    if (existing == r.hash) return;
-    WSNERF_USER_CHECK(job.supersede, dir, ": holds a run with a different config (hash ",
-                      existing.substr(0, 12), " vs ", r.hash.substr(0, 12),
-                      "); choose another --out or pass --supersede to move it into superseded/");
-    const std::string name = existing.empty() ? std::string("unknown") : existing.substr(0, 12);
-    fs::path keep = fs::path(dir) / kSuperseded / name;
-    for (int k = 2; fs::exists(keep); ++k) keep = fs::path(dir) / kSuperseded / (name + "-" + std::to_string(k));
-    fs::create_directories(keep);
-    for (const char* entry : {"config.json", "export", "external", "renders", "results.json"}) {
-      if (fs::exists(fs::path(dir) / entry)) fs::rename(fs::path(dir) / entry, keep / entry);
-    }
-  }
-  CreateDirectories(dir);
+  RunFolderOptions o;
+  o.entries = {"config.json", "export", "external", "renders", "results.json"};
+  o.offers_supersede = true;
+  o.supersede = job.supersede;
+  o.rewrite_same_config = false;
   Json config = r.config;
   config["config_hash"] = r.hash;
-  WriteJsonFile(path, config);
+  ClaimRunFolder(job.out_dir, config, o);
 }
 
 std::string ResolveRepo(const AdapterJob& job, const AdapterSpec& spec) {
@@ -323,6 +268,134 @@ bool AllTestViewsHaveGt(const Scene& scene, const ExportManifest& manifest) {
   return !scene.TestIndices().empty();
 }
 
+// What an import's messages name: whose step, its log, the commands that ran.
+struct ImportContext {
+  std::string who;
+  std::string log;
+  std::string commands;
+  std::string Where() const { return " (command: " + commands + "; log: " + log + ")"; }
+};
+
+// run.json of a finished run of this config.
+Json ReadFinishedRun(const AdapterJob& job, const Resolved& r) {
+  const std::string who = "adapter '" + r.spec.name + "'";
+  const std::string log = LogPath(job.out_dir);
+  const std::string run_path = RunJsonPath(job.out_dir);
+  WSNERF_USER_CHECK(fs::exists(run_path), who, ": no finished run in ", job.out_dir, " (", run_path,
+                    " missing: run `wsnerf adapter run` first; log: ", log, ")");
+  Json run = ReadJsonFile(run_path);
+  WSNERF_FILE_CHECK(
+      run.value("config_hash", std::string()) == r.hash && run.value("status", "") == "ok",
+      run_path, "belongs to another config or did not finish; run again");
+  return run;
+}
+
+// The render folder: the first pattern with a match, its naturally last match (latest iteration).
+std::string FindRenderDir(const Resolved& r, const std::map<std::string, std::string>& values,
+                          const ImportContext& context) {
+  std::string render_dir;
+  std::string tried;
+  for (size_t i = 0; i < r.spec.render_dirs.size() && render_dir.empty(); ++i) {
+    const std::string pattern =
+        FillTemplate(r.spec.render_dirs[i], values, false,
+                     r.spec.path + ": renders.dirs[" + std::to_string(i) + "]");
+    tried += (tried.empty() ? "" : ", ") + pattern;
+    const std::vector<std::string> found = GlobFolders(pattern);
+    if (!found.empty()) render_dir = found.back();
+  }
+  WSNERF_USER_CHECK(!render_dir.empty(), context.who, ": no test renders: no folder matches ",
+                    tried, context.Where());
+  return render_dir;
+}
+
+struct ImportedRenders {
+  Json mapping = Json::object();  // test view name -> the official render, relative to out_dir
+  std::vector<RenderedView> views;
+};
+
+// The official renders are copied as 8-bit PNGs (as native runs save theirs) and evaluated
+// from those files, like a native run's.
+ImportedRenders CopyRenders(const AdapterJob& job, const Resolved& r, const Scene& scene,
+                            const ExportManifest& manifest, const std::string& render_dir,
+                            const ImportContext& context) {
+  const fs::path out_renders = fs::path(job.out_dir) / "renders" / "test";
+  fs::remove_all(out_renders);
+  CreateDirectories(out_renders.string());
+  ImportedRenders out;
+  for (const ExportedView& e : manifest.views) {
+    if (e.test < 0) continue;
+    const View& view = scene.views[e.index];
+    WSNERF_USER_CHECK(view.name == e.name, context.who, ": view ", e.index, " is '", view.name,
+                      "' in the scene but '", e.name, "' in the export; export again");
+    const std::string file =
+        FillRenderName(r.spec.render_file, e.index, e.test, e.name, r.spec.path + ": renders.file");
+    const fs::path src = fs::path(render_dir) / file;
+    WSNERF_USER_CHECK(fs::exists(src), context.who, ": render of test view '", e.name,
+                      "' missing: expected ", src.string(), context.Where());
+    const std::string dst = (out_renders / (e.name + ".png")).string();
+    WriteImage(dst, ToSrgb(ReadImage(src.string())));
+    out.mapping[e.name] = fs::path(src).lexically_relative(fs::path(job.out_dir)).string();
+    out.views.push_back({e.name, dst, scene.ResolvePath(view.image_path)});
+  }
+  return out;
+}
+
+// results.json's "external" record: which official code made the renders, and how.
+Json ExternalRecord(const Resolved& r, const Json& run, const ExportManifest& manifest,
+                    const ImportedRenders& renders, const std::string& render_dir,
+                    const std::string& log) {
+  Json placeholders = Json::array();
+  for (const ExportedView& e : manifest.views)
+    if (e.placeholder) placeholders.push_back(e.name);
+  return {{"adapter", r.spec.name},
+          {"title", r.spec.title},
+          {"paper", r.spec.paper},
+          {"paper_row", r.spec.paper_row},
+          {"layout", AdapterLayoutName(r.spec.layout)},
+          {"repository", run["repository"]},
+          {"python", run["python"]},
+          {"commands", run["commands"]},
+          {"exit_codes", run["exit_codes"]},
+          {"log", log},
+          {"spec", {{"file", r.spec.path}, {"sha256", r.spec.sha256}}},
+          {"render_dir", render_dir},
+          {"render_files", renders.mapping},
+          {"placeholders", placeholders}};
+}
+
+// The same results.json as a native run's, plus the "external" record.
+Json ResultsJson(const AdapterJob& job, const Resolved& r, const Json& run,
+                 const ExportManifest& manifest, const std::string& protocol,
+                 const RenderEvaluation& evaluation, const ImportedRenders& renders,
+                 const std::string& render_dir, const std::string& log) {
+  const Json& metrics = evaluation.summary;
+  Json weights = metrics.value("weights", Json::object());
+  weights["controller"] = "none";
+  return {
+      {"method", r.config["method"]},
+      {"dataset", r.config["dataset"]},
+      {"scene", r.config["scene"]},
+      {"scene_dir", r.config["scene_dir"]},
+      {"seed", job.seed},
+      {"preset", "external"},
+      {"config_hash", r.hash},
+      {"protocol", protocol},
+      {"metrics", metrics.value("metrics", Json::array())},
+      {"mean", metrics.value("mean", Json::object())},
+      {"per_image", metrics.value("per_image", Json::object())},
+      {"count", static_cast<int>(renders.views.size())},
+      {"weights", weights},
+      {"timings",
+       {{"train_seconds", run.value("seconds", 0.0)},
+        {"eval_seconds", evaluation.seconds},
+        {"peak_memory_bytes", run.value("peak_child_memory_bytes", int64_t{0})}}},
+      {"environment", EnvironmentJson("external")},
+      {"poses", ReadPosesRecord(r.config["scene_dir"].get<std::string>())},  // as `wsnerf train`
+      {"sha256", {{"renders", evaluation.render_sha256}, {"gt", evaluation.gt_sha256}}},
+      {"renders_dir", "renders/test"},
+      {"external", ExternalRecord(r, run, manifest, renders, render_dir, log)}};
+}
+
 }  // namespace
 
 void AdapterJob::Check() const {
@@ -344,20 +417,10 @@ std::string AdapterPythonEnvVar(const std::string& adapter) {
 
 Json ResolveAdapterConfig(const AdapterJob& job) { return Resolve(job).config; }
 
-std::string AdapterConfigHash(const Json& config) {
-  Json c = config;
-  c.erase("config_hash");
-  return Sha256Hex(c.dump());
-}
+std::string AdapterConfigHash(const Json& config) { return ConfigHash(config); }
 
 bool AdapterJobDone(const std::string& out_dir, const std::string& hash) {
-  const std::string path = ResultsPath(out_dir);
-  if (!fs::exists(path)) return false;
-  try {
-    return ReadJsonFile(path).value("config_hash", std::string()) == hash;
-  } catch (const std::exception&) {
-    return false;
-  }
+  return RunIsDone(out_dir, hash);
 }
 
 ExportManifest AdapterExport(const AdapterJob& job) {
@@ -466,114 +529,31 @@ Json AdapterRun(const AdapterJob& job) {
 Json AdapterImport(const AdapterJob& job) {
   const Resolved r = Resolve(job);
   const ExportManifest manifest = ReadManifest(job, r);
-  const std::string who = "adapter '" + r.spec.name + "'";
-  const std::string log = LogPath(job.out_dir);
-  const std::string run_path = RunJsonPath(job.out_dir);
-  WSNERF_USER_CHECK(fs::exists(run_path), who, ": no finished run in ", job.out_dir, " (", run_path,
-                    " missing: run `wsnerf adapter run` first; log: ", log, ")");
-  const Json run = ReadJsonFile(run_path);
-  WSNERF_FILE_CHECK(run.value("config_hash", std::string()) == r.hash && run.value("status", "") == "ok",
-                    run_path, "belongs to another config or did not finish; run again");
-  const std::string commands = CommandList(run.at("commands").get<std::vector<std::string>>());
+  const Json run = ReadFinishedRun(job, r);
+  const ImportContext context{"adapter '" + r.spec.name + "'", LogPath(job.out_dir),
+                              CommandList(run.at("commands").get<std::vector<std::string>>())};
   const auto values = TemplateValues(job, r, run["repository"]["path"].get<std::string>(),
                                      run["python"].get<std::string>(),
                                      run["output"].get<std::string>(), manifest.hold);
-  // The render folder: the first pattern with a match, its naturally last match (latest iteration).
-  std::string render_dir;
-  std::string tried;
-  for (size_t i = 0; i < r.spec.render_dirs.size() && render_dir.empty(); ++i) {
-    const std::string pattern = FillTemplate(r.spec.render_dirs[i], values, false,
-                                             r.spec.path + ": renders.dirs[" + std::to_string(i) + "]");
-    tried += (tried.empty() ? "" : ", ") + pattern;
-    const std::vector<std::string> found = GlobFolders(pattern);
-    if (!found.empty()) render_dir = found.back();
-  }
-  WSNERF_USER_CHECK(!render_dir.empty(), who, ": no test renders: no folder matches ", tried,
-                    " (command: ", commands, "; log: ", log, ")");
+  const std::string render_dir = FindRenderDir(r, values, context);
   const Scene scene = ReadScene(r.config["scene_dir"].get<std::string>());
-  WSNERF_USER_CHECK(scene.views.size() == manifest.views.size(), who, ": the scene changed since the export (",
-                    scene.views.size(), " views, export has ", manifest.views.size(), "); export again");
-  const fs::path out_renders = fs::path(job.out_dir) / "renders" / "test";
-  fs::remove_all(out_renders);
-  CreateDirectories(out_renders.string());
+  WSNERF_USER_CHECK(scene.views.size() == manifest.views.size(), context.who,
+                    ": the scene changed since the export (", scene.views.size(),
+                    " views, export has ", manifest.views.size(), "); export again");
   std::string protocol = r.config["protocol"].get<std::string>();
   if (protocol == "auto") protocol = AllTestViewsHaveGt(scene, manifest) ? "blurrf" : "real";
-  // The official renders are copied as 8-bit PNGs (as native runs save theirs) and evaluated
-  // from those files, like a native run's.
-  Json mapping = Json::object();
-  std::vector<RenderedView> views;
-  for (const ExportedView& e : manifest.views) {
-    if (e.test < 0) continue;
-    const View& view = scene.views[e.index];
-    WSNERF_USER_CHECK(view.name == e.name, who, ": view ", e.index, " is '", view.name,
-                      "' in the scene but '", e.name, "' in the export; export again");
-    const std::string file = FillRenderName(r.spec.render_file, e.index, e.test, e.name,
-                                            r.spec.path + ": renders.file");
-    const fs::path src = fs::path(render_dir) / file;
-    WSNERF_USER_CHECK(fs::exists(src), who, ": render of test view '", e.name, "' missing: expected ",
-                      src.string(), " (command: ", commands, "; log: ", log, ")");
-    const std::string dst = (out_renders / (e.name + ".png")).string();
-    WriteImage(dst, ToSrgb(ReadImage(src.string())));
-    mapping[e.name] = fs::path(src).lexically_relative(fs::path(job.out_dir)).string();
-    views.push_back({e.name, dst, scene.ResolvePath(view.image_path)});
-  }
+  const ImportedRenders renders = CopyRenders(job, r, scene, manifest, render_dir, context);
   MetricResources resources;
   resources.models_dir = job.models_dir;
   const MetricEvaluator evaluator(protocol, resources);
   RenderEvaluation evaluation;
   try {
-    evaluation = EvaluateRenders(evaluator, views);
+    evaluation = EvaluateRenders(evaluator, renders.views);
   } catch (const UserError& e) {  // e.g. the official code rendered another size: say whose
-    throw UserError(who + ": " + e.what() + " (command: " + commands + "; log: " + log + ")");
+    throw UserError(context.who + ": " + e.what() + context.Where());
   }
-  const int count = static_cast<int>(views.size());
-  const double eval_seconds = evaluation.seconds;
-  const Json& metrics = evaluation.summary;
-  Json weights = metrics.value("weights", Json::object());
-  weights["controller"] = "none";
-  Json environment = EnvironmentJson("external");
-  Json results = {
-      {"method", r.config["method"]},
-      {"dataset", r.config["dataset"]},
-      {"scene", r.config["scene"]},
-      {"scene_dir", r.config["scene_dir"]},
-      {"seed", job.seed},
-      {"preset", "external"},
-      {"config_hash", r.hash},
-      {"protocol", protocol},
-      {"metrics", metrics.value("metrics", Json::array())},
-      {"mean", metrics.value("mean", Json::object())},
-      {"per_image", metrics.value("per_image", Json::object())},
-      {"count", count},
-      {"weights", weights},
-      {"timings",
-       {{"train_seconds", run.value("seconds", 0.0)},
-        {"eval_seconds", eval_seconds},
-        {"peak_memory_bytes", run.value("peak_child_memory_bytes", int64_t{0})}}},
-      {"environment", environment},
-      {"poses", ReadPosesRecord(r.config["scene_dir"].get<std::string>())},  // as `wsnerf train`
-      {"sha256", {{"renders", evaluation.render_sha256}, {"gt", evaluation.gt_sha256}}},
-      {"renders_dir", "renders/test"},
-      {"external",
-       {{"adapter", r.spec.name},
-        {"title", r.spec.title},
-        {"paper", r.spec.paper},
-        {"paper_row", r.spec.paper_row},
-        {"layout", AdapterLayoutName(r.spec.layout)},
-        {"repository", run["repository"]},
-        {"python", run["python"]},
-        {"commands", run["commands"]},
-        {"exit_codes", run["exit_codes"]},
-        {"log", log},
-        {"spec", {{"file", r.spec.path}, {"sha256", r.spec.sha256}}},
-        {"render_dir", render_dir},
-        {"render_files", mapping},
-        {"placeholders", [&] {
-           Json p = Json::array();
-           for (const ExportedView& e : manifest.views)
-             if (e.placeholder) p.push_back(e.name);
-           return p;
-         }()}}}};
+  const Json results =
+      ResultsJson(job, r, run, manifest, protocol, evaluation, renders, render_dir, context.log);
   WriteJsonFile(ResultsPath(job.out_dir), results);  // last, atomically
   return results;
 }
@@ -582,9 +562,9 @@ AdapterOutcome AdapterAll(const AdapterJob& job) {
   const Resolved r = Resolve(job);
   AdapterOutcome outcome;
   outcome.results_path = ResultsPath(job.out_dir);
-  if (AdapterJobDone(job.out_dir, r.hash)) {
+  if (std::optional<Json> done = ReadDoneResults(job.out_dir, r.hash)) {
     outcome.skipped = true;
-    outcome.results = ReadJsonFile(outcome.results_path);
+    outcome.results = std::move(*done);
     return outcome;
   }
   bool exported = false;

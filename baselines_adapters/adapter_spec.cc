@@ -11,21 +11,11 @@ namespace wsnerf {
 namespace fs = std::filesystem;
 
 std::string AdapterLayoutName(AdapterLayout layout) {
-  switch (layout) {
-    case AdapterLayout::kLlff: return "llff";
-    case AdapterLayout::kLlffBadNerf: return "llff_badnerf";
-    case AdapterLayout::kColmap: return "colmap";
-    case AdapterLayout::kBlurRf: return "blurrf";
-  }
-  return "?";
+  return EnumName(layout);
 }
 
 AdapterLayout ParseAdapterLayout(const std::string& name) {
-  for (AdapterLayout l : {AdapterLayout::kLlff, AdapterLayout::kLlffBadNerf, AdapterLayout::kColmap,
-                          AdapterLayout::kBlurRf}) {
-    if (name == AdapterLayoutName(l)) return l;
-  }
-  throw UserError("unknown adapter layout '" + name + "' (llff, llff_badnerf, colmap, blurrf)");
+  return ParseEnum<AdapterLayout>(name, "adapter layout");
 }
 
 void AdapterSpec::Check() const {

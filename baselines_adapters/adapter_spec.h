@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/external_method.h"
 #include "core/json_config.h"
 
@@ -29,6 +30,9 @@ enum class AdapterLayout {
   kColmap,       // Deblurring-3DGS, BAGS: images/, sparse/0, hold=<k>
   kBlurRf,       // DeepDeblurRF (and the stand-in): blur/, nv/, hold=<k>
 };
+WSNERF_ENUM_NAMES(AdapterLayout, {
+    {AdapterLayout::kLlff, "llff"}, {AdapterLayout::kLlffBadNerf, "llff_badnerf"},
+    {AdapterLayout::kColmap, "colmap"}, {AdapterLayout::kBlurRf, "blurrf"}})
 std::string AdapterLayoutName(AdapterLayout layout);  // "llff" | "llff_badnerf" | "colmap" | "blurrf"
 AdapterLayout ParseAdapterLayout(const std::string& name);
 

@@ -131,6 +131,127 @@ void ColmapPoints(const Scene& scene, const ExportOptions& options, ColmapModel*
   *source = "frustum-samples";
 }
 
+// Where an export goes and how its files are named.
+struct ExportTarget {
+  const Scene& scene;
+  fs::path data;
+  std::string context;  // what the errors say is being exported
+  int width;            // of the zero-padded view index in file names
+  std::string FileName(int v) const { return Padded(v, width) + ".png"; }
+};
+
+// One manifest entry per view (file names are the layout's to set); the image file standing for
+// each view.
+std::vector<std::string> ListViews(const Scene& scene, ExportManifest* manifest) {
+  std::vector<std::string> sources(scene.views.size());
+  int k_test = 0;
+  for (size_t v = 0; v < scene.views.size(); ++v) {
+    bool ph = false;
+    sources[v] = SourceImage(scene, static_cast<int>(v), &ph);
+    ExportedView e;
+    e.name = scene.views[v].name;
+    e.index = static_cast<int>(v);
+    e.test = scene.views[v].role == ViewRole::kTest ? k_test++ : -1;
+    e.placeholder = ph;
+    manifest->views.push_back(e);
+  }
+  return sources;
+}
+
+void ExportLlff(const ExportTarget& target, const std::vector<std::string>& sources, bool bad,
+                ExportManifest* manifest) {
+  const Scene& scene = target.scene;
+  const fs::path& data = target.data;
+  const std::vector<int> train = scene.TrainIndices();
+  const int n = static_cast<int>(scene.views.size());
+  if (bad) {
+    // BAD-NeRF initialises the novel-view poses from training poses arange(0, N_train,
+    // llffhold-1) and compares them with the sharp images arange(0, N, llffhold) of images_1/.
+    WSNERF_USER_CHECK(scene.hold >= 2, target.context, ": BAD-NeRF needs hold >= 2");
+    const int init = (static_cast<int>(train.size()) + scene.hold - 2) / (scene.hold - 1);
+    const size_t num_test = scene.TestIndices().size();
+    WSNERF_USER_CHECK(init == static_cast<int>(num_test), target.context, ": BAD-NeRF would start ",
+                      init, " novel-view poses from training views 0, ", scene.hold - 1,
+                      ", ... for ", num_test, " test views (", n, " views, hold=", scene.hold,
+                      "): its novel-view test cannot run on this split");
+  }
+  for (int v = 0; v < n; ++v) {
+    const std::string file = target.FileName(v);
+    WritePng(sources[v], (data / "images_1" / file).string());
+    manifest->views[v].file = "images_1/" + file;
+    const bool train_view = scene.views[v].role == ViewRole::kTrain;
+    if (!bad || train_view) WritePng(sources[v], (data / "images" / file).string());
+    if (bad && train_view) {
+      const std::string sharp = scene.views[v].sharp_path.empty()
+                                    ? sources[v]
+                                    : scene.ResolvePath(scene.views[v].sharp_path);
+      WritePng(sharp, (data / "images_test" / file).string());
+    }
+  }
+  Scene rows = scene;
+  if (bad) {
+    rows.views.clear();
+    for (int t : train) rows.views.push_back(scene.views[t]);
+  }
+  WritePosesBounds((data / "poses_bounds.npy").string(), rows);
+  WriteTextFile((data / "llffhold").string(), std::to_string(scene.hold) + "\n");
+}
+
+void ExportColmap(const ExportTarget& target, const std::vector<std::string>& sources,
+                  const ExportOptions& options, ExportManifest* manifest) {
+  const Scene& scene = target.scene;
+  ColmapModel model;
+  std::map<std::string, uint32_t> camera_ids;
+  for (int v = 0; v < static_cast<int>(scene.views.size()); ++v) {
+    const Camera& c = scene.views[v].camera;
+    WSNERF_USER_CHECK(c.distortion.IsZero(), target.context, ": view '", scene.views[v].name,
+                      "' has lens distortion; the 3DGS readers take PINHOLE cameras only "
+                      "(undistort the scene first)");
+    ColmapCamera cam = ColmapCameraFromCamera(c, 0);
+    std::string key = std::to_string(cam.width) + "x" + std::to_string(cam.height);
+    for (double p : cam.params) key += "," + std::to_string(p);
+    auto it = camera_ids.find(key);
+    if (it == camera_ids.end()) {
+      const uint32_t id = static_cast<uint32_t>(camera_ids.size() + 1);
+      it = camera_ids.emplace(key, id).first;
+      cam.camera_id = id;
+      model.cameras[id] = cam;
+    }
+    ColmapImage im;
+    im.image_id = static_cast<uint32_t>(v + 1);
+    im.camera_id = it->second;
+    im.name = target.FileName(v);
+    ColmapPoseFromCamera(c, &im.camera_from_world_q, &im.camera_from_world_t);
+    model.images[im.image_id] = im;
+    WritePng(sources[v], (target.data / "images" / target.FileName(v)).string());
+    manifest->views[v].file = "images/" + target.FileName(v);
+  }
+  ColmapPoints(scene, options, &model, &manifest->points_source);
+  WriteColmapModel((target.data / "sparse" / "0").string(), model, /*binary=*/true);
+  WriteHoldFile(target.data.string(), scene.hold);
+}
+
+void ExportBlurRf(const ExportTarget& target, const std::vector<std::string>& sources,
+                  ExportManifest* manifest) {
+  const Scene& scene = target.scene;
+  Scene out = scene;
+  out.root = target.data.string();
+  for (int v = 0; v < static_cast<int>(scene.views.size()); ++v) {
+    const bool test_view = scene.views[v].role == ViewRole::kTest;
+    const std::string rel = std::string(test_view ? "nv/" : "blur/") + target.FileName(v);
+    WritePng(sources[v], (target.data / rel).string());
+    manifest->views[v].file = rel;
+    out.views[v].image_path = (target.data / rel).string();
+    out.views[v].name = Padded(v, target.width);
+    out.views[v].sharp_path.clear();
+  }
+  SceneWriteOptions write;
+  write.poses_bounds = true;
+  write.transforms_json = true;
+  write.hold_file = true;
+  WriteScenePoseFiles(target.data.string(), out, write);
+}
+
 }  // namespace
 
 void ExportOptions::Check() const {
@@ -176,125 +297,29 @@ ExportManifest ExportSceneLayout(const Scene& scene, const std::string& data_dir
   scene.Check();
   const std::string layout_name = AdapterLayoutName(options.layout);
   const std::string context = "export " + layout_name + " of scene '" + scene.name + "'";
-  const std::vector<int> test = scene.TestIndices();
-  const std::vector<int> train = scene.TrainIndices();
-  WSNERF_USER_CHECK(scene.hold > 0 && !test.empty(), context,
+  WSNERF_USER_CHECK(scene.hold > 0 && !scene.TestIndices().empty(), context,
                     ": the scene has no test views (hold=", scene.hold, ")");
-  WSNERF_USER_CHECK(!train.empty(), context, ": the scene has no training views");
+  WSNERF_USER_CHECK(!scene.TrainIndices().empty(), context, ": the scene has no training views");
   const fs::path data = fs::absolute(data_dir_in).lexically_normal();
   std::error_code ec;
   WSNERF_USER_CHECK(!fs::exists(data, ec) || fs::is_empty(data, ec), context, ": ", data.string(),
                     " exists and is not empty");
   CreateDirectories(data.string());
 
-  const int n = static_cast<int>(scene.views.size());
-  const int width = ExportIndexWidth(n);
   ExportManifest manifest;
   manifest.layout = layout_name;
   manifest.data_dir = data.string();
   manifest.hold = scene.hold;
-  std::vector<std::string> sources(n);
-  std::vector<bool> placeholder(n);
-  int k_test = 0;
-  for (int v = 0; v < n; ++v) {
-    bool ph = false;
-    sources[v] = SourceImage(scene, v, &ph);
-    placeholder[v] = ph;
-    ExportedView e;
-    e.name = scene.views[v].name;
-    e.index = v;
-    e.test = scene.views[v].role == ViewRole::kTest ? k_test++ : -1;
-    e.placeholder = ph;
-    manifest.views.push_back(e);
-  }
-  auto file_name = [&](int v) { return Padded(v, width) + ".png"; };
-
+  const ExportTarget target{scene, data, context,
+                            ExportIndexWidth(static_cast<int>(scene.views.size()))};
+  const std::vector<std::string> sources = ListViews(scene, &manifest);
   switch (options.layout) {
     case AdapterLayout::kLlff:
-    case AdapterLayout::kLlffBadNerf: {
-      const bool bad = options.layout == AdapterLayout::kLlffBadNerf;
-      if (bad) {
-        // BAD-NeRF initialises the novel-view poses from training poses arange(0, N_train,
-        // llffhold-1) and compares them with the sharp images arange(0, N, llffhold) of images_1/.
-        WSNERF_USER_CHECK(scene.hold >= 2, context, ": BAD-NeRF needs hold >= 2");
-        const int init = (static_cast<int>(train.size()) + scene.hold - 2) / (scene.hold - 1);
-        WSNERF_USER_CHECK(init == static_cast<int>(test.size()), context, ": BAD-NeRF would start ",
-                          init, " novel-view poses from training views 0, ", scene.hold - 1,
-                          ", ... for ", test.size(), " test views (", n, " views, hold=",
-                          scene.hold, "): its novel-view test cannot run on this split");
-      }
-      for (int v = 0; v < n; ++v) {
-        WritePng(sources[v], (data / "images_1" / file_name(v)).string());
-        manifest.views[v].file = "images_1/" + file_name(v);
-        const bool train_view = scene.views[v].role == ViewRole::kTrain;
-        if (!bad || train_view) WritePng(sources[v], (data / "images" / file_name(v)).string());
-        if (bad && train_view) {
-          const std::string sharp = scene.views[v].sharp_path.empty()
-                                        ? sources[v]
-                                        : scene.ResolvePath(scene.views[v].sharp_path);
-          WritePng(sharp, (data / "images_test" / file_name(v)).string());
-        }
-      }
-      Scene rows = scene;
-      if (bad) {
-        rows.views.clear();
-        for (int t : train) rows.views.push_back(scene.views[t]);
-      }
-      WritePosesBounds((data / "poses_bounds.npy").string(), rows);
-      WriteTextFile((data / "llffhold").string(), std::to_string(scene.hold) + "\n");
+    case AdapterLayout::kLlffBadNerf:
+      ExportLlff(target, sources, options.layout == AdapterLayout::kLlffBadNerf, &manifest);
       break;
-    }
-    case AdapterLayout::kColmap: {
-      ColmapModel model;
-      std::map<std::string, uint32_t> camera_ids;
-      for (int v = 0; v < n; ++v) {
-        const Camera& c = scene.views[v].camera;
-        WSNERF_USER_CHECK(c.distortion.IsZero(), context, ": view '", scene.views[v].name,
-                          "' has lens distortion; the 3DGS readers take PINHOLE cameras only "
-                          "(undistort the scene first)");
-        ColmapCamera cam = ColmapCameraFromCamera(c, 0);
-        std::string key = std::to_string(cam.width) + "x" + std::to_string(cam.height);
-        for (double p : cam.params) key += "," + std::to_string(p);
-        auto it = camera_ids.find(key);
-        if (it == camera_ids.end()) {
-          const uint32_t id = static_cast<uint32_t>(camera_ids.size() + 1);
-          it = camera_ids.emplace(key, id).first;
-          cam.camera_id = id;
-          model.cameras[id] = cam;
-        }
-        ColmapImage im;
-        im.image_id = static_cast<uint32_t>(v + 1);
-        im.camera_id = it->second;
-        im.name = file_name(v);
-        ColmapPoseFromCamera(c, &im.camera_from_world_q, &im.camera_from_world_t);
-        model.images[im.image_id] = im;
-        WritePng(sources[v], (data / "images" / file_name(v)).string());
-        manifest.views[v].file = "images/" + file_name(v);
-      }
-      ColmapPoints(scene, options, &model, &manifest.points_source);
-      WriteColmapModel((data / "sparse" / "0").string(), model, /*binary=*/true);
-      WriteHoldFile(data.string(), scene.hold);
-      break;
-    }
-    case AdapterLayout::kBlurRf: {
-      Scene out = scene;
-      out.root = data.string();
-      for (int v = 0; v < n; ++v) {
-        const bool test_view = scene.views[v].role == ViewRole::kTest;
-        const std::string rel = std::string(test_view ? "nv/" : "blur/") + file_name(v);
-        WritePng(sources[v], (data / rel).string());
-        manifest.views[v].file = rel;
-        out.views[v].image_path = (data / rel).string();
-        out.views[v].name = Padded(v, width);
-        out.views[v].sharp_path.clear();
-      }
-      SceneWriteOptions write;
-      write.poses_bounds = true;
-      write.transforms_json = true;
-      write.hold_file = true;
-      WriteScenePoseFiles(data.string(), out, write);
-      break;
-    }
+    case AdapterLayout::kColmap: ExportColmap(target, sources, options, &manifest); break;
+    case AdapterLayout::kBlurRf: ExportBlurRf(target, sources, &manifest); break;
   }
   return manifest;
 }

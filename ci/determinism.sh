@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Determinism check (issue 14, item 3): the same config, seed and thread count must give identical
 # results.json metrics, and so must a different thread count (every sum whose order followed the
-# thread count now has a fixed order: ws_nerf/hash_encoding.cc, ws_nerf/nafnet.cc).
+# thread count now has a fixed order: engine/field/hash_encoding.cc, networks/nafnet.cc).
 #
 #   ci/determinism.sh [WSNERF_BINARY] [WORK_DIR]
 #

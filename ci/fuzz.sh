@@ -21,7 +21,7 @@ niceness=${WSNERF_FUZZ_NICE:-19}
 build=${WSNERF_FUZZ_BUILD_DIR:-build-fuzz}
 jobs=${WSNERF_FUZZ_JOBS:-2}
 folders="datasets"
-if [[ "${WSNERF_FUZZ_ALL:-0}" == 1 ]]; then folders="metrics;datasets;ws_nerf;methods;reports"; fi
+if [[ "${WSNERF_FUZZ_ALL:-0}" == 1 ]]; then folders="metrics;datasets;engine;networks;ws_nerf;methods;reports"; fi
 cxx=$(command -v clang++-14 || command -v clang++)
 cc=$(command -v clang-14 || command -v clang)
 mkdir -p "$build"

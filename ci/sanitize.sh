@@ -23,15 +23,14 @@ nice -n 19 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release \
   -DWSNERF_SANITIZE=address,undefined -DWSNERF_WITH_TESTS=ON -DWSNERF_WITH_BENCHMARKS=OFF \
   >"$build/configure.log" 2>&1 || { cat "$build/configure.log"; exit 1; }
 # The test executables that carry the `unit` label (the rest of the tree is not needed).
-mapfile -t targets < <(grep -rhoE 'wsnerf_test\([a-z0-9_]+|wsnerf_ws_nerf_part\([a-z0-9_]+' \
-    --include=CMakeLists.txt core metrics datasets ws_nerf methods reports baselines_adapters 2>/dev/null |
+mapfile -t targets < <(grep -rhoE 'wsnerf_test\([a-z0-9_]+' --include=CMakeLists.txt \
+    core metrics datasets engine networks ws_nerf methods reports baselines_adapters 2>/dev/null |
   sed -E 's/.*\(//' | sort -u)
 help=$(nice -n 19 cmake --build "$build" --target help)
 unit_targets=()
 for t in "${targets[@]}"; do
   case "$t" in
     *_e2e_test|*_calibration_test|*_quality_test) continue ;;
-    wsnerf_nafnet|wsnerf_dinov2|wsnerf_mamba|wsnerf_controller_parts) t="${t}_test" ;;
     *_test) ;;
     *) continue ;;
   esac

@@ -1,6 +1,33 @@
 set(WSNERF_SHARED_DATA_DEFAULT "${CMAKE_SOURCE_DIR}/../shared/data"
     CACHE PATH "Reference data folder the tests read (never copied into the repository)")
 
+# A part of the build left out at configure time (a folder outside WSNERF_FOLDERS, a missing
+# optional package) is listed in not_built.txt of the build folder, which ci/test.sh counts. Under
+# CI (CI=true in the environment) it is a configure error instead: tests that vanish at configure
+# time must not let a run look green.
+function(wsnerf_not_built what)
+  if("$ENV{CI}" STREQUAL "true")
+    message(FATAL_ERROR "${what}. CI=true: every folder, program and test must be built.")
+  endif()
+  message(STATUS "NOT BUILT: ${what}")
+  set_property(GLOBAL APPEND PROPERTY WSNERF_NOT_BUILT "${what}")
+endfunction()
+
+# wsnerf_folder_requires(FOLDER TARGETS...): leaves the calling folder out of the build (and says
+# so through wsnerf_not_built) unless every target it links is defined.
+macro(wsnerf_folder_requires folder)
+  set(_wsnerf_missing "")
+  foreach(_wsnerf_t ${ARGN})
+    if(NOT TARGET ${_wsnerf_t})
+      list(APPEND _wsnerf_missing ${_wsnerf_t})
+    endif()
+  endforeach()
+  if(_wsnerf_missing)
+    wsnerf_not_built("${folder}/ needs ${_wsnerf_missing} (outside WSNERF_FOLDERS?)")
+    return()
+  endif()
+endmacro()
+
 option(WSNERF_PCH "Precompile the ATen and JSON headers once per target (faster builds)" ON)
 
 # Compile options for project code: warnings on, sanitizers when asked, precompiled headers.
@@ -28,13 +55,14 @@ function(wsnerf_library name)
   endif()
 endfunction()
 
-# wsnerf_test(NAME SOURCES ... DEPS ... LABELS ... [TIMEOUT s]): a GoogleTest binary whose
-# cases are registered one by one in CTest with the given labels.
+# wsnerf_test(NAME SOURCES ... DEPS ... LABELS ... [TIMEOUT s] [RUNS_WSNERF]): a GoogleTest
+# binary whose cases are registered one by one in CTest with the given labels. RUNS_WSNERF: the
+# test runs the `wsnerf` executable (WSNERF_EXE names it; it is built first).
 function(wsnerf_test name)
   if(NOT WSNERF_WITH_TESTS)
     return()
   endif()
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "RUNS_WSNERF" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
@@ -45,6 +73,10 @@ function(wsnerf_test name)
       WSNERF_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
       WSNERF_BINARY_DIR="${CMAKE_BINARY_DIR}")
   wsnerf_target_options(${name})
+  if(ARG_RUNS_WSNERF)
+    target_compile_definitions(${name} PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
+    add_dependencies(${name} wsnerf)
+  endif()
   gtest_discover_tests(${name}
       DISCOVERY_MODE PRE_TEST
       DISCOVERY_TIMEOUT 60
@@ -54,9 +86,12 @@ function(wsnerf_test name)
   # PROPERTIES would become a property name of its own. The discovery script leaves the test
   # names in ${name}_TESTS.
   set(labels_script "${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake")
+  # A GTEST_SKIP case would count as passed; SKIP_REGULAR_EXPRESSION makes ctest report it as
+  # skipped, and ci/test.sh fails a CI run that skipped anything.
   file(WRITE "${labels_script}"
        "if(${name}_TESTS)\n"
-       "  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${ARG_LABELS}\")\n"
+       "  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${ARG_LABELS}\"\n"
+       "                      SKIP_REGULAR_EXPRESSION [=[\\[  SKIPPED \\]]=])\n"
        "endif()\n")
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${labels_script}")
 endfunction()

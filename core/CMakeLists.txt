@@ -4,6 +4,8 @@ wsnerf_library(wsnerf_core
   SOURCES
     atomic_file.cc camera.cc environment.cc image.cc image_io.cc json_config.cc logging.cc
     mat_file.cc npy.cc process.cc progress.cc safetensors.cc scene.cc seed.cc sha256.cc weights.cc
+    run_folder.cc
+    telemetry_file.cc
   DEPS
     wsnerf_torch Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt
   PRIVATE_DEPS
@@ -28,6 +30,8 @@ wsnerf_test(wsnerf_core_test
     atomic_file_test.cc camera_test.cc image_test.cc image_io_test.cc json_config_test.cc
     mat_file_test.cc npy_test.cc process_test.cc progress_test.cc safetensors_test.cc scene_test.cc
     sha256_test.cc
+    run_folder_test.cc
+    telemetry_file_test.cc
   DEPS wsnerf_core
   LABELS unit)
 

@@ -11,9 +11,7 @@ std::string ColorSpaceName(ColorSpace space) {
 }
 
 ColorSpace ParseColorSpace(const std::string& name) {
-  if (name == "srgb") return ColorSpace::kSrgb;
-  if (name == "linear") return ColorSpace::kLinear;
-  throw UserError("unknown color space '" + name + "' (expected srgb or linear)");
+  return ParseEnum<ColorSpace>(name, "color space");
 }
 
 void Image::CheckValid() const {

@@ -5,10 +5,12 @@
 #include <ATen/ATen.h>
 
 #include <string>
+#include "core/enum_names.h"
 
 namespace wsnerf {
 
 enum class ColorSpace { kSrgb, kLinear };
+WSNERF_ENUM_NAMES(ColorSpace, {{ColorSpace::kSrgb, "srgb"}, {ColorSpace::kLinear, "linear"}})
 
 std::string ColorSpaceName(ColorSpace space);        // "srgb" | "linear"
 ColorSpace ParseColorSpace(const std::string& name);  // throws UserError on anything else

@@ -1,5 +1,5 @@
-#include "core/image.h"
 #include "core/error.h"
+#include "core/image.h"
 
 #include <gtest/gtest.h>
 

@@ -8,7 +8,7 @@
 
 namespace wsnerf {
 
-std::string ViewRoleName(ViewRole role) { return role == ViewRole::kTrain ? "train" : "test"; }
+std::string ViewRoleName(ViewRole role) { return EnumName(role); }
 
 bool IsHoldTestIndex(int index, int hold) { return hold > 0 && index % hold == 0; }
 

@@ -7,11 +7,13 @@
 #include <vector>
 
 #include "core/camera.h"
+#include "core/enum_names.h"
 #include "core/image.h"
 
 namespace wsnerf {
 
 enum class ViewRole { kTrain, kTest };
+WSNERF_ENUM_NAMES(ViewRole, {{ViewRole::kTrain, "train"}, {ViewRole::kTest, "test"}})
 std::string ViewRoleName(ViewRole role);
 
 struct View {

@@ -14,14 +14,10 @@ void SeedEverything(uint64_t seed) {
 }
 
 std::mt19937_64 MakeRng(uint64_t seed, const char* stream) {
-  // FNV-1a of the stream name, mixed with the seed (splitmix64 finalizer).
+  // FNV-1a of the stream name, mixed with the seed.
   uint64_t h = 1469598103934665603ull;
   for (const char* p = stream; *p != '\0'; ++p) h = (h ^ static_cast<unsigned char>(*p)) * 1099511628211ull;
-  uint64_t z = seed + 0x9e3779b97f4a7c15ull + h;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-  z ^= z >> 31;
-  return std::mt19937_64(z);
+  return std::mt19937_64(SplitMix64(seed + h));
 }
 
 }  // namespace wsnerf

@@ -34,6 +34,6 @@ wsnerf_fuzz(scene_io_fuzz SOURCES scene_io_fuzz.cc DEPS wsnerf_datasets)
 # too, so it links the folders above datasets/ and is built only when they are.
 if("reports" IN_LIST WSNERF_FOLDERS AND "methods" IN_LIST WSNERF_FOLDERS)
   wsnerf_test(wsnerf_bad_input_test SOURCES bad_input_test.cc
-    DEPS wsnerf_datasets wsnerf_reports wsnerf_nafnet
+    DEPS wsnerf_datasets wsnerf_reports wsnerf_networks
     LABELS unit)
 endif()

@@ -25,9 +25,9 @@
 #include "core/testing.h"
 #include "datasets/colmap_model.h"
 #include "datasets/scene_io.h"
+#include "engine/trainer/train_options.h"
+#include "networks/nafnet.h"
 #include "reports/matrix.h"
-#include "ws_nerf/nafnet.h"
-#include "ws_nerf/train_options.h"
 
 namespace wsnerf {
 namespace {
@@ -366,7 +366,7 @@ std::vector<Row> Rows() {
        {"number is out of range"}});
 
   // weights (a NAFNet safetensors file through LoadNafNetWeights; DINOv2 and LPIPS loaders
-  // refuse the same faults: ws_nerf/trainer_faults_test.cc, WeightFaults.*)
+  // refuse the same faults: engine/trainer/trainer_faults_test.cc, WeightFaults.*)
   add({"weights", "missing", [](auto d) { return d + "/nafnet.safetensors"; }, LoadNafNet, {"does not exist"}});
   add({"weights", "empty", [](auto d) { return Write(d + "/nafnet.safetensors", ""); }, LoadNafNet, {"too short"}});
   add({"weights", "truncated", [](auto d) {
@@ -458,7 +458,7 @@ std::string Markdown() {
      << "(`BadInputMatrix.DocumentMatchesTheTests`). Every refusal is a `UserError` (the `wsnerf` exit\n"
      << "code 2) whose message starts with the file's path; DIR stands for the folder of the input.\n"
      << "Weight files with right names but wrong shapes or non-finite values are also tested for the\n"
-     << "DINOv2 and LPIPS loaders (`ws_nerf/trainer_faults_test.cc`, `WeightFaults.*`).\n\n"
+     << "DINOv2 and LPIPS loaders (`engine/trainer/trainer_faults_test.cc`, `WeightFaults.*`).\n\n"
      << "| Input | Fault | Message |\n|---|---|---|\n";
   const std::string dir = testing::MakeTempDir("bad_input_doc");
   for (const Row& row : Rows()) {

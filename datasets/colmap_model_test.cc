@@ -80,6 +80,61 @@ TEST(ColmapModel, BinaryAndTextRoundTrip) {
   ExpectSame(m, ReadColmapModel(txt));
 }
 
+// Independent of our writer: a text model typed by hand in COLMAP's documented format
+// (cameras.txt: ID MODEL W H PARAMS; images.txt: ID QW QX QY QZ TX TY TZ CAMERA_ID NAME, then
+// X Y POINT3D_ID triples; points3D.txt: ID X Y Z R G B ERROR then IMAGE_ID POINT2D_IDX pairs),
+// as `colmap model_converter --output_type TXT` writes it, comments included.
+TEST(ColmapModel, ReadsAHandWrittenTextModel) {
+  const std::string dir = testing::MakeTempDir("colmap_hand");
+  WriteFileAtomic(dir + "/cameras.txt",
+                  "# Camera list with one line of data per camera:\n"
+                  "#   CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]\n"
+                  "# Number of cameras: 1\n"
+                  "1 PINHOLE 600 400 520.5 521.25 300 200\n");
+  WriteFileAtomic(dir + "/images.txt",
+                  "# Image list with two lines of data per image:\n"
+                  "#   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME\n"
+                  "#   POINTS2D[] as (X, Y, POINT3D_ID)\n"
+                  "# Number of images: 2, mean observations per image: 1.5\n"
+                  "1 1 0 0 0 0.5 -0.25 2 1 000.png\n"
+                  "100.5 50.25 3 7.5 8.5 -1\n"
+                  "2 0.70710678118654757 0 0.70710678118654757 0 0 0 1 1 001.png\n"
+                  "120 60 3\n");
+  WriteFileAtomic(dir + "/points3D.txt",
+                  "# 3D point list with one line of data per point:\n"
+                  "#   POINT3D_ID, X, Y, Z, R, G, B, ERROR, TRACK[] as (IMAGE_ID, POINT2D_IDX)\n"
+                  "# Number of points: 1, mean track length: 2\n"
+                  "3 0.25 -0.5 4 255 128 0 0.75 1 0 2 0\n");
+  const ColmapModel m = ReadColmapModel(dir);
+  ASSERT_EQ(m.cameras.size(), 1u);
+  EXPECT_EQ(m.cameras.at(1).model, "PINHOLE");
+  EXPECT_EQ(m.cameras.at(1).width, 600);
+  EXPECT_EQ(m.cameras.at(1).params, (std::vector<double>{520.5, 521.25, 300, 200}));
+  ASSERT_EQ(m.images.size(), 2u);
+  const ColmapImage& a = m.images.at(1);
+  EXPECT_EQ(a.name, "000.png");
+  EXPECT_EQ(a.camera_from_world_t, Eigen::Vector3d(0.5, -0.25, 2));
+  EXPECT_EQ(a.points2d.size(), 2u);
+  EXPECT_EQ(a.point3d_ids, (std::vector<int64_t>{3, -1}));
+  // Image 2: a 90 degree turn about y, t = (0, 0, 1); its camera centre is -R^T t = (1, 0, 0).
+  const Camera c = ColmapImageCamera(m, m.images.at(2));
+  EXPECT_NEAR(c.fx, 520.5, 0);
+  // R_cw = Ry(90 deg), so world_from_camera = R_cw^T: camera z (forward) is world -x.
+  EXPECT_NEAR(c.world_from_camera(0, 2), -1.0, 1e-12);
+  EXPECT_NEAR(c.world_from_camera(2, 0), 1.0, 1e-12);
+  EXPECT_LT((c.world_from_camera.block<3, 1>(0, 3) - Eigen::Vector3d(1, 0, 0)).norm(), 1e-12);
+  const ColmapPoint3D& p = m.points3d.at(3);
+  EXPECT_EQ(p.xyz, Eigen::Vector3d(0.25, -0.5, 4));
+  EXPECT_EQ(p.rgb[0], 255);
+  EXPECT_EQ(p.rgb[1], 128);
+  EXPECT_EQ(p.error, 0.75);
+  ASSERT_EQ(p.track.size(), 2u);
+  // The binary writer of this model reads back to the same (both readers agree on it).
+  const std::string bin = testing::MakeTempDir("colmap_hand_bin");
+  WriteColmapModel(bin, m, true);
+  ExpectSame(m, ReadColmapModel(bin));
+}
+
 TEST(ColmapModel, CamerasConvertBothWays) {
   ColmapModel m = MakeModel();
   Camera c = ColmapImageCamera(m, m.images.at(20));

@@ -96,13 +96,11 @@ ColmapOptionNames ColmapOptionNamesFor(const ColmapVersion& version) {
 }
 
 ColmapPoseMode ParseColmapPoseMode(const std::string& name) {
-  if (name == "blurry") return ColmapPoseMode::kBlurry;
-  if (name == "deblurred+nv") return ColmapPoseMode::kDeblurredPlusNv;
-  throw UserError("colmap: --mode must be blurry or deblurred+nv (got '" + name + "')");
+  return ParseEnum<ColmapPoseMode>(name, "colmap: --mode");
 }
 
 const char* ColmapPoseModeName(ColmapPoseMode mode) {
-  return mode == ColmapPoseMode::kBlurry ? "blurry" : "deblurred+nv";
+  return EnumName(mode);
 }
 
 void ColmapRunOptions::Check() const {

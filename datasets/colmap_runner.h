@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/scene.h"
 #include "datasets/sim3_alignment.h"
 
@@ -37,6 +38,8 @@ enum class ColmapPoseMode {
   // views nv/ (DeepDeblurRF).
   kDeblurredPlusNv,
 };
+WSNERF_ENUM_NAMES(ColmapPoseMode, {
+    {ColmapPoseMode::kBlurry, "blurry"}, {ColmapPoseMode::kDeblurredPlusNv, "deblurred+nv"}})
 // UserError for anything but "blurry" or "deblurred+nv".
 ColmapPoseMode ParseColmapPoseMode(const std::string& name);
 const char* ColmapPoseModeName(ColmapPoseMode mode);

@@ -113,20 +113,11 @@ double Median(std::vector<float> v) {
 }  // namespace
 
 std::string BlurSplitName(BlurSplit split) {
-  switch (split) {
-    case BlurSplit::kMotion: return "motion";
-    case BlurSplit::kDefocus: return "defocus";
-    case BlurSplit::kSb: return "sb";
-    case BlurSplit::kReal: return "real";
-  }
-  return "?";
+  return EnumName(split);
 }
 
 BlurSplit ParseBlurSplit(const std::string& name) {
-  for (BlurSplit s : AllBlurSplits()) {
-    if (name == BlurSplitName(s)) return s;
-  }
-  throw UserError("unknown split '" + name + "' (motion, defocus, sb, real)");
+  return ParseEnum<BlurSplit>(name, "split");
 }
 
 const std::vector<BlurSplit>& AllBlurSplits() {

@@ -32,11 +32,15 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/json_config.h"
 
 namespace wsnerf {
 
 enum class BlurSplit { kMotion, kDefocus, kSb, kReal };
+WSNERF_ENUM_NAMES(BlurSplit, {
+    {BlurSplit::kMotion, "motion"}, {BlurSplit::kDefocus, "defocus"}, {BlurSplit::kSb, "sb"},
+    {BlurSplit::kReal, "real"}})
 std::string BlurSplitName(BlurSplit split);     // "motion" | "defocus" | "sb" | "real"
 BlurSplit ParseBlurSplit(const std::string& name);
 const std::vector<BlurSplit>& AllBlurSplits();

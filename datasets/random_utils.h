@@ -7,14 +7,11 @@
 #include <cstdint>
 #include <random>
 
+#include "core/seed.h"
+
 namespace wsnerf::internal {
 
-inline uint64_t SplitMix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ULL;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
-  return x ^ (x >> 31);
-}
+using ::wsnerf::SplitMix64;
 inline uint64_t HashCombine(uint64_t a, uint64_t b) { return SplitMix64(a ^ SplitMix64(b)); }
 inline uint64_t HashCombine(uint64_t a, uint64_t b, uint64_t c) {
   return HashCombine(HashCombine(a, b), c);
@@ -25,11 +22,9 @@ class PixelRng {
  public:
   explicit PixelRng(uint64_t seed) : state_(seed) {}
   uint64_t NextU64() {
+    const uint64_t z = SplitMix64(state_);
     state_ += 0x9E3779B97F4A7C15ULL;
-    uint64_t z = state_;
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    return z ^ (z >> 31);
+    return z;
   }
   // Uniform in [0, 1).
   double Uniform() { return static_cast<double>(NextU64() >> 11) * (1.0 / 9007199254740992.0); }

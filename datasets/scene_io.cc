@@ -504,40 +504,19 @@ double JsonNumber(const Json& j, const char* key, const std::string& path, const
 }  // namespace
 
 std::string SceneFormatName(SceneFormat format) {
-  switch (format) {
-    case SceneFormat::kAuto: return "auto";
-    case SceneFormat::kBlurRf: return "blurrf";
-    case SceneFormat::kLlff: return "llff";
-    case SceneFormat::kTransformsJson: return "transforms";
-    case SceneFormat::kColmap: return "colmap";
-  }
-  return "?";
+  return EnumName(format);
 }
 
 SceneFormat ParseSceneFormat(const std::string& name) {
-  for (SceneFormat f : {SceneFormat::kAuto, SceneFormat::kBlurRf, SceneFormat::kLlff,
-                        SceneFormat::kTransformsJson, SceneFormat::kColmap}) {
-    if (name == SceneFormatName(f)) return f;
-  }
-  throw UserError("unknown scene format '" + name + "' (auto, blurrf, llff, transforms, colmap)");
+  return ParseEnum<SceneFormat>(name, "scene format");
 }
 
 std::string PoseSourceName(PoseSource source) {
-  switch (source) {
-    case PoseSource::kAuto: return "auto";
-    case PoseSource::kPosesBounds: return "poses_bounds";
-    case PoseSource::kTransformsJson: return "transforms";
-    case PoseSource::kColmap: return "colmap";
-  }
-  return "?";
+  return EnumName(source);
 }
 
 PoseSource ParsePoseSource(const std::string& name) {
-  for (PoseSource s : {PoseSource::kAuto, PoseSource::kPosesBounds, PoseSource::kTransformsJson,
-                       PoseSource::kColmap}) {
-    if (name == PoseSourceName(s)) return s;
-  }
-  throw UserError("unknown pose source '" + name + "' (auto, poses_bounds, transforms, colmap)");
+  return ParseEnum<PoseSource>(name, "pose source");
 }
 
 void SceneReadOptions::Check() const {

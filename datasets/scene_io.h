@@ -22,16 +22,23 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/scene.h"
 
 namespace wsnerf {
 
 enum class SceneFormat { kAuto, kBlurRf, kLlff, kTransformsJson, kColmap };
+WSNERF_ENUM_NAMES(SceneFormat, {
+    {SceneFormat::kAuto, "auto"}, {SceneFormat::kBlurRf, "blurrf"}, {SceneFormat::kLlff, "llff"},
+    {SceneFormat::kTransformsJson, "transforms"}, {SceneFormat::kColmap, "colmap"}})
 std::string SceneFormatName(SceneFormat format);  // "auto" | "blurrf" | "llff" | "transforms" | "colmap"
 SceneFormat ParseSceneFormat(const std::string& name);  // UserError on anything else
 
 // Where a BlurRF/LLFF scene's poses come from.
 enum class PoseSource { kAuto, kPosesBounds, kTransformsJson, kColmap };
+WSNERF_ENUM_NAMES(PoseSource, {
+    {PoseSource::kAuto, "auto"}, {PoseSource::kPosesBounds, "poses_bounds"},
+    {PoseSource::kTransformsJson, "transforms"}, {PoseSource::kColmap, "colmap"}})
 std::string PoseSourceName(PoseSource source);
 PoseSource ParsePoseSource(const std::string& name);
 

@@ -53,9 +53,9 @@ double RmsSpread(const std::vector<Eigen::Vector3d>& pts) {
 }
 
 double RotationAngleDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
-  Eigen::Matrix3d d = a.transpose() * b;
-  double c = std::clamp((d.trace() - 1.0) / 2.0, -1.0, 1.0);
-  return std::acos(c) * 180.0 / 3.14159265358979323846;
+  // The angle of the relative rotation from its axis-angle form: acos of the trace loses half
+  // the digits at the small angles a good pose estimate has.
+  return Eigen::AngleAxisd(Eigen::Matrix3d(a.transpose() * b)).angle() * 180.0 / EIGEN_PI;
 }
 
 }  // namespace

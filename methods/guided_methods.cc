@@ -3,11 +3,11 @@
 #include <filesystem>
 
 #include "core/error.h"
-#include "ws_nerf/deblur_training.h"
-#include "ws_nerf/deepdeblurrf_hooks.h"
-#include "ws_nerf/guide_targets.h"
-#include "ws_nerf/nafnet.h"
-#include "ws_nerf/reward_model.h"
+#include "methods/deepdeblurrf_hooks.h"
+#include "networks/deblur_training.h"
+#include "networks/guide_targets.h"
+#include "networks/nafnet.h"
+#include "networks/reward_model.h"
 #include "ws_nerf/ws_nerf_controller.h"
 
 namespace wsnerf {

@@ -10,13 +10,14 @@
 #include <filesystem>
 
 #include "core/json_config.h"
+#include "core/sha256.h"
 #include "core/testing.h"
 #include "datasets/generator.h"
+#include "engine/trainer/telemetry.h"
+#include "engine/trainer/trainer.h"
 #include "methods/run_method.h"
-#include "ws_nerf/deblur_training.h"
-#include "ws_nerf/reward_model.h"
-#include "ws_nerf/telemetry.h"
-#include "ws_nerf/trainer.h"
+#include "networks/deblur_training.h"
+#include "networks/reward_model.h"
 
 namespace wsnerf {
 namespace {
@@ -70,6 +71,85 @@ RunOutcome Train(const std::string& method, const std::string& out) {
   return RunMethod(request);
 }
 
+// The lines of one kind: control events or training steps (with `key`).
+std::vector<Json> ControlLines(const std::vector<Json>& telemetry) {
+  std::vector<Json> out;
+  for (const Json& line : telemetry)
+    if (line.value("event", "") == "control") out.push_back(line);
+  return out;
+}
+std::vector<Json> StepLines(const std::vector<Json>& telemetry, const char* key) {
+  std::vector<Json> out;
+  for (const Json& line : telemetry)
+    if (!line.contains("event") && line.contains(key)) out.push_back(line);
+  return out;
+}
+
+// Each ablation removes exactly its part (SPEC 6 "Ablations"), seen in what the run records.
+void CheckWhatEachAblationRemoves(const std::map<std::string, Json>& variants,
+                                  const std::map<std::string, std::vector<Json>>& telemetries) {
+  auto controller = [&](const char* m) { return variants.at(m)["weights"]["controller"]; };
+  const int64_t full_params = controller("ws-nerf")["network_parameters"];
+  // no-fusion: one expert (E1 = D, weight 1), no texture mask: I_guide = D.
+  EXPECT_EQ(controller("ws-nerf/no-fusion")["final_routing"], Json::array({1.0}));
+  EXPECT_EQ(controller("ws-nerf")["final_routing"].size(), 3u);
+  for (const Json& line : ControlLines(telemetries.at("ws-nerf/no-fusion"))) {
+    EXPECT_FALSE(line.contains("ctrl_route_2") || line.contains("ctrl_mask_mean")) << line;
+    EXPECT_EQ(line["ctrl_route_1"], 1.0) << line;
+  }
+  EXPECT_TRUE(StepLines(telemetries.at("ws-nerf/no-fusion"), "guide_mask_mean").empty());
+  EXPECT_FALSE(StepLines(telemetries.at("ws-nerf"), "guide_mask_mean").empty());
+  const std::vector<Json> full_controls = ControlLines(telemetries.at("ws-nerf"));
+  ASSERT_GE(full_controls.size(), 2u);
+  EXPECT_TRUE(full_controls.back().contains("ctrl_mask_mean") &&
+              full_controls.back().contains("ctrl_route_3"));
+  // no-world-state: no DINOv2, and the observer sees 2 numbers instead of 385 + 68, so the
+  // controller has 451 x 64 fewer observer weights.
+  EXPECT_EQ(variants.at("ws-nerf/no-world-state")["weights"]["dinov2"], "unused (no-world-state)");
+  EXPECT_TRUE(variants.at("ws-nerf")["weights"]["dinov2"].is_object());
+  EXPECT_EQ(full_params - controller("ws-nerf/no-world-state")["network_parameters"].get<int64_t>(),
+            (385 + 68 - 2) * 64);
+  // no-mamba: no Mamba block and no gate (H_t takes only the current observation: gate 1).
+  EXPECT_LT(controller("ws-nerf/no-mamba")["network_parameters"].get<int64_t>(), full_params);
+  for (const Json& line : ControlLines(telemetries.at("ws-nerf/no-mamba")))
+    EXPECT_EQ(line["ctrl_gate_mean"], 1.0) << line;
+  for (const Json& line : full_controls) {
+    EXPECT_GT(line["ctrl_gate_mean"].get<double>(), 0.0) << line;
+    EXPECT_LT(line["ctrl_gate_mean"].get<double>(), 1.0) << line;
+  }
+}
+
+// The guide term alpha (1 - I_damp) C_t L_guide is on (non-zero) in every step before the
+// first control step that damps, and exactly 0 from that control step on while it damps: the
+// damping acts where the telemetry says it does.
+void CheckTheGuideIsOnUntilDampingStarts(const std::vector<Json>& telemetry) {
+  const std::vector<Json> controls = ControlLines(telemetry);
+  int64_t damped_from = -1;
+  for (const Json& line : controls) {
+    if (line["ctrl_damp"] == 1.0) {
+      damped_from = line["step"];
+      break;
+    }
+  }
+  int guided = 0;
+  for (const Json& line : StepLines(telemetry, "loss_guide")) {
+    const int64_t step = line["step"];
+    // The control step at step k acts from step k + 1 (its outputs hold until the next one).
+    const bool damped = damped_from >= 0 && step > damped_from;
+    bool damped_now = false;
+    for (const Json& c : controls)
+      if (c["step"].get<int64_t>() < step) damped_now = c["ctrl_damp"] == 1.0;
+    if (!damped) {
+      EXPECT_GT(line["loss_guide"].get<double>(), 0.0) << "step " << step;
+      ++guided;
+    }
+    if (damped_now) EXPECT_EQ(line["loss_guide"].get<double>(), 0.0) << "step " << step;
+  }
+  EXPECT_GT(guided, 0) << "the guide was never on";
+  std::printf("ws-nerf tiny: guide on for %d logged steps, damping from step %lld\n", guided,
+              static_cast<long long>(damped_from));
+}
+
 // One test case: CTest runs every case in its own process, and the data and executors are
 // shared by all the checks below.
 TEST(GuidedMethodsE2e, ExecutorsDeepDeblurRfWsNerfAndItsAblations) {
@@ -95,14 +175,24 @@ TEST(GuidedMethodsE2e, ExecutorsDeepDeblurRfWsNerfAndItsAblations) {
   EXPECT_GT(loss_10, 0.0);
   EXPECT_LT(loss_50, loss_10);
   EXPECT_EQ(r["weights"]["guide"]["refreshes_done"], 1);  // 2 cycles: 1 boundary
-  EXPECT_TRUE(r["weights"]["executors"].contains("folder") ||
-              r["weights"]["executors"].is_object());
-  EXPECT_GE(r["timings"]["hook_seconds"].get<double>(), 0.0);
+  // The executors record names the very files that trained: their sha256.
+  const Json& executors = r["weights"]["executors"];
+  ASSERT_TRUE(executors.is_object()) << executors;
+  EXPECT_EQ(executors.dump().find("random-init"), std::string::npos) << executors;
+  for (const char* stage : {"n0", "ng"}) {
+    const std::string sha = Sha256File(Data().executors + "/" + stage + ".safetensors");
+    EXPECT_NE(executors.dump().find(sha), std::string::npos) << stage << ": " << executors;
+  }
+  // The refresh renders all 29 training views and runs Ng: hooks take real time, and less than
+  // the whole run.
+  EXPECT_GT(r["timings"]["hook_seconds"].get<double>(), 0.0);
+  EXPECT_LT(r["timings"]["hook_seconds"].get<double>(), r["timings"]["train_seconds"].get<double>());
   std::printf("deepdeblurrf tiny: PSNR %.2f, train %.1f s (hooks %.1f s)\n",
               r["mean"]["psnr"].get<double>(), r["timings"]["train_seconds"].get<double>(),
               r["timings"]["hook_seconds"].get<double>());
 
   std::map<std::string, Json> variants;
+  std::map<std::string, std::vector<Json>> telemetries;
   for (const char* method :
        {"ws-nerf", "ws-nerf/no-world-state", "ws-nerf/no-mamba", "ws-nerf/no-fusion"}) {
     const std::string dir = wsnerf::testing::MakeTempDir("guided_wsnerf");
@@ -114,27 +204,23 @@ TEST(GuidedMethodsE2e, ExecutorsDeepDeblurRfWsNerfAndItsAblations) {
     const Json& controller = r["weights"]["controller"];
     EXPECT_EQ(controller["control_steps"], 6) << method;  // step 0 + every 20 of 100
     EXPECT_EQ(controller["reward"]["block_size"], kRewardNiqeBlockSize) << method;
+    const std::vector<Json> telemetry = ReadTelemetry(TelemetryPath(dir));
     int control_lines = 0;
-    for (const Json& line : ReadTelemetry(TelemetryPath(dir))) {
+    for (const Json& line : telemetry) {
       if (line.value("event", "") == "control") {
         ++control_lines;
         EXPECT_TRUE(line.contains("ctrl_reward") && line.contains("ctrl_confidence")) << method;
       }
     }
     EXPECT_EQ(control_lines, 5) << method;
+    telemetries[method] = telemetry;
     std::printf("%s tiny: PSNR %.2f, final C %.3f, train %.1f s (hooks %.1f s)\n", method,
                 r["mean"]["psnr"].get<double>(), controller["final_confidence"].get<double>(),
                 r["timings"]["train_seconds"].get<double>(),
                 r["timings"]["hook_seconds"].get<double>());
   }
-  EXPECT_EQ(variants["ws-nerf/no-fusion"]["weights"]["controller"]["final_routing"].size(), 1u);
-  EXPECT_EQ(variants["ws-nerf"]["weights"]["controller"]["final_routing"].size(), 3u);
-  EXPECT_EQ(variants["ws-nerf/no-world-state"]["weights"]["dinov2"], "unused (no-world-state)");
-  // Every ablation changes what the field learned (its test PSNR), not only the records.
-  const double full = variants["ws-nerf"]["mean"]["psnr"].get<double>();
-  for (const char* method : {"ws-nerf/no-world-state", "ws-nerf/no-mamba", "ws-nerf/no-fusion"}) {
-    EXPECT_NE(variants[method]["mean"]["psnr"].get<double>(), full) << method;
-  }
+  CheckWhatEachAblationRemoves(variants, telemetries);
+  CheckTheGuideIsOnUntilDampingStarts(telemetries.at("ws-nerf"));
 }
 
 }  // namespace

@@ -1,9 +1,7 @@
 #include "methods/method_registry.h"
 
 #include "core/error.h"
-#ifdef WSNERF_HAVE_CONTROLLER
 #include "methods/guided_methods.h"
-#endif
 
 namespace wsnerf {
 namespace {
@@ -24,7 +22,6 @@ void RequireSharpTrainingGt(const Scene& scene) {
                     "Deblur-NeRF synthetic)");
 }
 
-#ifdef WSNERF_HAVE_CONTROLLER
 // WS-NeRF and its ablations: BAD-NeRF's blur formation (L_recon) plus the controller's guide.
 MethodInfo WsNerfMethod(const std::string& name, const std::string& variant,
                         const std::string& summary) {
@@ -39,7 +36,6 @@ MethodInfo WsNerfMethod(const std::string& name, const std::string& variant,
             return MakeWsNerfHooks(variant, scene, options, c);
           }};
 }
-#endif
 
 }  // namespace
 
@@ -76,7 +72,6 @@ const std::vector<MethodInfo>& Methods() {
          (*trainer)["training_images"] = "sharp";
        },
        RequireSharpTrainingGt, nullptr},
-#ifdef WSNERF_HAVE_CONTROLLER
       {"deepdeblurrf",
        "DeepDeblurRF: field trained on 2D estimates D with 0.8 L1 + 0.2 (1 - SSIM) only; D = N0(B), "
        "refreshed by Ng([B, S]) between the 5 alternation cycles",
@@ -95,7 +90,6 @@ const std::vector<MethodInfo>& Methods() {
                    "WS-NeRF ablation: no temporal memory (h_t = O_t, H_t = tanh(W_o O_t))"),
       WsNerfMethod("ws-nerf/no-fusion", "no-fusion",
                    "WS-NeRF ablation: one expert, no mask (I_guide = D)"),
-#endif
   };
   return kMethods;
 }

@@ -1,6 +1,6 @@
 #pragma once
 // The method registry (SPEC sections 1 and 6): each method or ablation is a named configuration
-// of the ws_nerf engine, i.e. a change to the resolved trainer config plus optional TrainerHooks.
+// of the engine (engine/), i.e. a change to the resolved trainer config plus optional TrainerHooks.
 // Registered here: nerf, bad-nerf, deblur-nerf, sharp-oracle; with the controller library
 // deepdeblurrf, WS-NeRF and its ablations. A method joins by adding a row to Methods()
 // (methods/method_registry.cc).
@@ -12,8 +12,8 @@
 
 #include "core/json_config.h"
 #include "core/scene.h"
-#include "ws_nerf/train_options.h"
-#include "ws_nerf/trainer_hooks.h"
+#include "engine/trainer/train_options.h"
+#include "engine/trainer/trainer_hooks.h"
 
 namespace wsnerf {
 

@@ -11,8 +11,8 @@
 #include "core/json_config.h"
 #include "core/testing.h"
 #include "datasets/scene_io.h"
+#include "engine/trainer/trainer_test_scene.h"
 #include "methods/run_method.h"
-#include "ws_nerf/trainer_test_scene.h"
 
 namespace wsnerf {
 namespace {

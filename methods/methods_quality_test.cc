@@ -16,8 +16,8 @@
 #include <map>
 #include <sstream>
 
-#include "core/testing.h"
 #include "core/json_config.h"
+#include "core/testing.h"
 
 namespace wsnerf {
 namespace {

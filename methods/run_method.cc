@@ -14,12 +14,12 @@
 #include "core/weights.h"
 #include "datasets/colmap_scene.h"
 #include "datasets/scene_io.h"
+#include "engine/field/mixed_precision.h"
+#include "engine/trainer/train_presets.h"
+#include "engine/trainer/trainer.h"
 #include "methods/method_registry.h"
-#include "methods/presets.h"
 #include "metrics/evaluate_renders.h"
 #include "metrics/protocol.h"
-#include "ws_nerf/mixed_precision.h"
-#include "ws_nerf/trainer.h"
 
 namespace wsnerf {
 namespace fs = std::filesystem;
@@ -35,9 +35,6 @@ void MergeInto(Json* base, const Json& patch) {
     }
   }
 }
-
-std::string ResultsPath(const std::string& dir) { return (fs::path(dir) / "results.json").string(); }
-std::string ConfigPath(const std::string& dir) { return (fs::path(dir) / "config.json").string(); }
 
 bool AllTestViewsHaveGt(const Scene& scene) {
   const std::vector<int> test = scene.TestIndices();
@@ -127,25 +124,12 @@ Json ResolveRunConfig(const RunRequest& request) {
       config["trainer"] = trainer_only;
     }
   }
-  OptionsFromConfig(config, "--set");  // validates types, unknown keys and ranges
+  const TrainerOptions resolved = OptionsFromConfig(config, "--set");  // types, keys, ranges
+  // "auto" precision becomes bf16 or fp32 by CPU: the resolved one is part of the config (and of
+  // its hash), so a folder trained in bf16 is not "done" for a machine that would run fp32.
+  config["precision_resolved"] =
+      PrecisionName(ResolvePrecision(resolved.field.precision, resolved.device));
   return config;
-}
-
-std::string ConfigHash(const Json& config) {
-  Json c = config;
-  c.erase("config_hash");
-  return Sha256Hex(c.dump());
-}
-
-bool RunIsDone(const std::string& out_dir, const std::string& hash) {
-  const std::string path = ResultsPath(out_dir);
-  if (!fs::exists(path)) return false;
-  try {
-    Json results = ReadJsonFile(path);
-    return results.value("config_hash", std::string()) == hash;
-  } catch (const std::exception&) {
-    return false;
-  }
 }
 
 int64_t PeakMemoryBytes() {
@@ -181,41 +165,23 @@ Json TrainingRecord(const TrainSummary& summary, const TrainerOptions& used) {
             {"half_extent", used.field.contraction.half_extent}}}};
 }
 
-// A folder that holds another configuration is never silently mixed with this one: it is moved
-// into superseded/ (--supersede) or discarded (--overwrite), or the run stops.
-void PrepareRunFolder(const RunRequest& request, const std::string& dir, const std::string& hash) {
-  if (!fs::exists(ConfigPath(dir))) return;
-  std::string existing;
-  try {
-    existing = ReadJsonFile(ConfigPath(dir)).value("config_hash", std::string());
-  } catch (const std::exception&) {
-  }
-  if (existing == hash) return;
-  WSNERF_USER_CHECK(request.overwrite || request.supersede, dir,
-                    ": holds a run with a different config (hash ", existing.substr(0, 12),
-                    " vs ", hash.substr(0, 12), "); choose another --out, pass --supersede "
-                    "to move it into superseded/ or --overwrite to discard it");
-  fs::path keep;
-  if (!request.overwrite) {
-    const std::string name = existing.empty() ? std::string("unknown") : existing.substr(0, 12);
-    keep = fs::path(dir) / kSupersededFolder / name;
-    for (int k = 2; fs::exists(keep); ++k) {
-      keep = fs::path(dir) / kSupersededFolder / (name + "-" + std::to_string(k));
-    }
-    fs::create_directories(keep);
-    LogInfo("{}: holds a run of another config (hash {}); moved to {}", dir, name, keep.string());
-  }
-  for (const char* name : {"checkpoints", "renders", "telemetry.jsonl", "results.json", "log.txt",
-                           "config.json"}) {
-    const fs::path path = fs::path(dir) / name;
-    if (!fs::exists(path)) continue;
-    if (keep.empty()) {
-      fs::remove_all(path);
-    } else {
-      fs::rename(path, keep / name);  // same file system: atomic, nothing copied
-    }
-  }
+namespace {
+
+// A folder that holds another configuration is moved into superseded/ (--supersede) or
+// discarded (--overwrite), or the run stops.
+RunFolderOptions TrainFolderOptions(const RunRequest& request) {
+  RunFolderOptions o;
+  o.entries = {"checkpoints", "renders", "telemetry.jsonl", "results.json", "log.txt",
+               "config.json"};
+  o.offers_overwrite = true;
+  o.offers_supersede = true;
+  o.overwrite = request.overwrite;
+  o.supersede = request.supersede;
+  o.log_supersede = true;
+  return o;
 }
+
+}  // namespace
 
 RunOutcome RunMethod(const RunRequest& request) {
   Json config = ResolveRunConfig(request);
@@ -223,24 +189,19 @@ RunOutcome RunMethod(const RunRequest& request) {
   config["config_hash"] = hash;
   const std::string dir = request.out_dir;
   RunOutcome outcome;
-  outcome.results_path = ResultsPath(dir);
-  if (RunIsDone(dir, hash)) {
+  outcome.results_path = RunResultsPath(dir);
+  if (std::optional<Json> done = ReadDoneResults(dir, hash)) {
     outcome.skipped = true;
-    outcome.results = ReadJsonFile(outcome.results_path);
+    outcome.results = std::move(*done);
     return outcome;
   }
-  PrepareRunFolder(request, dir, hash);
-  CreateDirectories(dir);
-  WriteJsonFile(ConfigPath(dir), config);
-  SetLogFile((fs::path(dir) / "log.txt").string());
-  struct LogFileReset {
-    ~LogFileReset() { SetLogFile(""); }
-  } log_reset;
+  ClaimRunFolder(dir, config, TrainFolderOptions(request));
+  const RunLogFile log_file(dir);
 
   const MethodInfo& method = FindMethod(request.method);
   Scene scene = ReadScene(config.at("scene_dir").get<std::string>());
   method.check_scene(scene);
-  TrainerOptions options = OptionsFromConfig(config, ConfigPath(dir));
+  TrainerOptions options = OptionsFromConfig(config, RunConfigPath(dir));
   ResolveAutoBounds(scene, &options);  // hooks see the final near/far and contraction
   MethodContext context;
   context.models_dir = ResolveModelsDir(request.models_dir);
@@ -312,7 +273,7 @@ RunOutcome RunMethod(const RunRequest& request) {
 std::vector<std::string> RenderRun(const std::string& run_dir, const std::string& split,
                                    const std::string& out_dir_option) {
   WSNERF_USER_CHECK(split == "test" || split == "train", "render: --split must be test or train");
-  const std::string config_path = ConfigPath(run_dir);
+  const std::string config_path = RunConfigPath(run_dir);
   WSNERF_FILE_CHECK(fs::exists(config_path), config_path, "not a run directory (no config.json)");
   Json config = ReadJsonFile(config_path);
   WSNERF_FILE_CHECK(config.contains("trainer") && config.contains("scene_dir") &&

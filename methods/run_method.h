@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/json_config.h"
+#include "core/run_folder.h"
 
 namespace wsnerf {
 
@@ -17,7 +18,7 @@ struct RunRequest {
   std::string method;                  // registry name (methods/method_registry.h)
   std::string scene_dir;               // a scene folder ReadScene understands
   std::string out_dir;                 // the run directory
-  std::string preset = "tiny";         // training preset (methods/presets.h)
+  std::string preset = "tiny";         // training preset (engine/trainer/train_presets.h)
   std::vector<std::string> overrides;  // "a.b=value"; keys outside the config's top level
                                        // are taken as trainer keys ("iterations=10")
   uint64_t seed = 0;
@@ -33,15 +34,9 @@ struct RunRequest {
   void Check() const;
 };
 
-// Folder of a run directory that keeps runs of earlier configs (never read as results).
-inline constexpr const char* kSupersededFolder = "superseded";
-
 // The resolved config.json content (without "config_hash"); reads only the scene's metadata.
+// Its hash (ConfigHash), the done check (RunIsDone) and kSupersededFolder: core/run_folder.h.
 Json ResolveRunConfig(const RunRequest& request);
-// sha256 of the config's canonical JSON (sorted keys).
-std::string ConfigHash(const Json& config);
-// True when <out_dir>/results.json parses and its config_hash equals `hash`.
-bool RunIsDone(const std::string& out_dir, const std::string& hash);
 
 struct RunOutcome {
   bool skipped = false;       // results.json with the same hash existed

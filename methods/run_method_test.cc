@@ -8,10 +8,11 @@
 #include "core/sha256.h"
 #include "core/testing.h"
 #include "datasets/scene_io.h"
+#include "engine/field/mixed_precision.h"
+#include "engine/trainer/train_presets.h"
+#include "engine/trainer/trainer.h"
+#include "engine/trainer/trainer_test_scene.h"
 #include "methods/method_registry.h"
-#include "methods/presets.h"
-#include "ws_nerf/trainer.h"
-#include "ws_nerf/trainer_test_scene.h"
 
 namespace wsnerf {
 namespace {
@@ -88,6 +89,18 @@ TEST(RunConfig, MethodsPresetsAndOverridesResolve) {
   RunRequest seeded = SmallRequest(scene, "/tmp/unused");
   seeded.seed = 1;
   EXPECT_NE(ConfigHash(nerf), ConfigHash(ResolveRunConfig(seeded)));
+  // "auto" precision is resolved into the config, so the hash says which precision trained.
+  EXPECT_EQ(nerf.at("trainer").at("field").at("precision"), "auto");
+  EXPECT_EQ(nerf.at("precision_resolved"), PrecisionName(ResolvePrecision("auto")));
+  for (const char* precision : {"fp32", "bf16"}) {
+    RunRequest pinned = SmallRequest(scene, "/tmp/unused");
+    pinned.overrides = {std::string("field.precision=") + precision};
+    const Json config = ResolveRunConfig(pinned);
+    EXPECT_EQ(config.at("precision_resolved"), precision);
+    // The same precision as auto resolves to: the trainer sections differ ("auto" vs the name),
+    // but the resolved precision agrees; the other one differs in the resolved precision too.
+    if (nerf.at("precision_resolved") != precision) EXPECT_NE(ConfigHash(config), ConfigHash(nerf));
+  }
   // Bad overrides name the key.
   RunRequest typo = SmallRequest(scene, "/tmp/unused");
   typo.overrides = {"iteratoins=5"};

@@ -30,10 +30,7 @@ wsnerf_test(wsnerf_metrics_calibration_test
 wsnerf_test(wsnerf_metrics_e2e_test
   SOURCES metrics_e2e_test.cc
   DEPS wsnerf_core
-  LABELS e2e)
-if(TARGET wsnerf_metrics_e2e_test)
-  target_compile_definitions(wsnerf_metrics_e2e_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
-  add_dependencies(wsnerf_metrics_e2e_test wsnerf)
-endif()
+  LABELS e2e
+  RUNS_WSNERF)
 
 wsnerf_benchmark(wsnerf_metrics_bench SOURCES metrics_bench.cc DEPS wsnerf_metrics)

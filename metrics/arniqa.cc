@@ -56,13 +56,11 @@ std::vector<std::vector<std::pair<int64_t, double>>> PilCoefficients(int64_t in,
 }  // namespace
 
 ArniqaDownscale ParseArniqaDownscale(const std::string& name) {
-  if (name == "bilinear") return ArniqaDownscale::kBilinear;
-  if (name == "bicubic") return ArniqaDownscale::kBicubic;
-  throw UserError("unknown ARNIQA downscale method '" + name + "' (known: bilinear, bicubic)");
+  return ParseEnum<ArniqaDownscale>(name, "ARNIQA downscale method");
 }
 
 std::string ArniqaDownscaleName(ArniqaDownscale method) {
-  return method == ArniqaDownscale::kBilinear ? "bilinear" : "bicubic";
+  return EnumName(method);
 }
 
 at::Tensor ArniqaDownscaleImage(const at::Tensor& hwc, ArniqaDownscale method) {

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/json_config.h"
 
 namespace wsnerf {
@@ -28,6 +29,8 @@ enum class ArniqaDownscale {
   kBilinear,  // pyiqa: F.interpolate(scale 0.5, bilinear, align_corners=False, no antialias)
   kBicubic,   // paper / test.py: PIL resize((w//2, h//2)) bicubic (antialiased), in float
 };
+WSNERF_ENUM_NAMES(ArniqaDownscale, {
+    {ArniqaDownscale::kBilinear, "bilinear"}, {ArniqaDownscale::kBicubic, "bicubic"}})
 ArniqaDownscale ParseArniqaDownscale(const std::string& name);  // "bilinear" | "bicubic"
 std::string ArniqaDownscaleName(ArniqaDownscale method);
 

@@ -65,12 +65,10 @@ at::Tensor NormalizeTensor(const at::Tensor& f) {
 
 }  // namespace
 
-std::string LpipsNetName(LpipsNet net) { return net == LpipsNet::kAlex ? "alex" : "vgg"; }
+std::string LpipsNetName(LpipsNet net) { return EnumName(net); }
 
 LpipsNet ParseLpipsNet(const std::string& name) {
-  if (name == "alex") return LpipsNet::kAlex;
-  if (name == "vgg" || name == "vgg16") return LpipsNet::kVgg;
-  throw UserError("unknown LPIPS network '" + name + "' (known: alex, vgg)");
+  return ParseEnum<LpipsNet>(name, "LPIPS network");
 }
 
 std::string LpipsWeightFileName(LpipsNet net) {

@@ -20,11 +20,14 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/json_config.h"
 
 namespace wsnerf {
 
 enum class LpipsNet { kAlex, kVgg };
+WSNERF_ENUM_NAMES(LpipsNet, {
+    {LpipsNet::kAlex, "alex"}, {LpipsNet::kVgg, "vgg"}, {LpipsNet::kVgg, "vgg16"}})
 std::string LpipsNetName(LpipsNet net);  // "alex" | "vgg"
 LpipsNet ParseLpipsNet(const std::string& name);
 std::string LpipsWeightFileName(LpipsNet net);  // "lpips_alex.safetensors" ...

@@ -2,6 +2,7 @@
 
 #include <Eigen/SVD>
 #include <opencv2/core.hpp>
+#include <opencv2/core/eigen.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -9,6 +10,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "core/gaussian_window.h"
 #include "core/image_io.h"
 #include "core/mat_file.h"
 
@@ -22,27 +24,14 @@ constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 cv::Mat ToMat(const Eigen::MatrixXd& m) {
-  cv::Mat out(static_cast<int>(m.rows()), static_cast<int>(m.cols()), CV_64F);
-  for (int r = 0; r < out.rows; ++r) {
-    double* row = out.ptr<double>(r);
-    for (int c = 0; c < out.cols; ++c) row[c] = m(r, c);
-  }
+  cv::Mat out;
+  cv::eigen2cv(m, out);
   return out;
 }
 
 // fspecial('gaussian', 7, 7/6) as a normalised 1-D factor (the 2-D window is its outer product;
 // no entry falls below eps * max, so MATLAB's zeroing step changes nothing).
-cv::Mat NiqeKernel1d() {
-  cv::Mat k(7, 1, CV_64F);
-  const double sigma = 7.0 / 6.0;
-  double sum = 0.0;
-  for (int i = 0; i < 7; ++i) {
-    const double x = i - 3;
-    k.at<double>(i) = std::exp(-(x * x) / (2.0 * sigma * sigma));
-    sum += k.at<double>(i);
-  }
-  return k / sum;
-}
+cv::Mat NiqeKernel1d() { return cv::Mat(GaussianWindow1d(7, 7.0 / 6.0), /*copyData=*/true); }
 
 // |im - mu| at or below this fraction of max(1, |im|) is round-off, and the MSCN value there is
 // exactly 0, its value in exact arithmetic. That happens in windows of constant intensity (or
@@ -278,9 +267,7 @@ void NiqeFitOptions::Check() const {
 }
 
 NiqeGray ParseNiqeGray(const std::string& name) {
-  if (name == "rgb2gray") return NiqeGray::kMatlabRgb2Gray;
-  if (name == "ycbcr") return NiqeGray::kYcbcrY;
-  throw UserError("unknown NIQE gray conversion '" + name + "' (known: rgb2gray, ycbcr)");
+  return ParseEnum<NiqeGray>(name, "NIQE gray conversion");
 }
 
 Eigen::MatrixXd NiqeGrayImage(const at::Tensor& hwc, NiqeGray gray) {
@@ -456,10 +443,8 @@ Eigen::MatrixXd NiqeFeatures(const Eigen::MatrixXd& gray, int block_size,
 Eigen::MatrixXd NiqeMscn(const Eigen::MatrixXd& gray) {
   cv::Mat structdis, sigma;
   Mscn(ToMat(gray), &structdis, &sigma);
-  Eigen::MatrixXd out(gray.rows(), gray.cols());
-  for (int r = 0; r < structdis.rows; ++r) {
-    for (int c = 0; c < structdis.cols; ++c) out(r, c) = structdis.at<double>(r, c);
-  }
+  Eigen::MatrixXd out;
+  cv::cv2eigen(structdis, out);
   return out;
 }
 

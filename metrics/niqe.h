@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/image.h"
 #include "core/json_config.h"
 
@@ -37,6 +38,7 @@ enum class NiqeGray {
   kMatlabRgb2Gray,  // round(0.298936021293776 R + 0.587043074451121 G + 0.114020904255103 B)
   kYcbcrY,          // round(16 + (65.481 R + 128.553 G + 24.966 B) / 255) (BasicSR / MATLAB)
 };
+WSNERF_ENUM_NAMES(NiqeGray, {{NiqeGray::kMatlabRgb2Gray, "rgb2gray"}, {NiqeGray::kYcbcrY, "ycbcr"}})
 
 struct NiqeOptions {
   NiqeGray gray = NiqeGray::kMatlabRgb2Gray;  // how RGB becomes one 0..255 channel

@@ -34,24 +34,13 @@ constexpr char kPrefix[] = "onnx:";
 }
 
 OnnxResize ParseResize(const std::string& path, const std::string& s) {
-  if (s == "none") return OnnxResize::kNone;
-  if (s == "bilinear") return OnnxResize::kBilinear;
-  if (s == "bicubic") return OnnxResize::kBicubic;
-  if (s == "area") return OnnxResize::kArea;
-  if (s == "center_crop") return OnnxResize::kCenterCrop;
-  throw FileError(path, "resize: unknown mode '" + s +
-                            "' (known: none, bilinear, bicubic, area, center_crop)");
+  if (std::optional<OnnxResize> r = FindEnum<OnnxResize>(s)) return *r;
+  throw FileError(path, "resize: unknown mode '" + s + "' (known: " + EnumNameList<OnnxResize>() + ")");
 }
 
 OnnxReduction ParseReduction(const std::string& path, const std::string& s) {
-  if (s == "single") return OnnxReduction::kSingle;
-  if (s == "mean") return OnnxReduction::kMean;
-  if (s == "sum") return OnnxReduction::kSum;
-  if (s == "min") return OnnxReduction::kMin;
-  if (s == "max") return OnnxReduction::kMax;
-  if (s == "first") return OnnxReduction::kFirst;
-  throw FileError(path, "reduction: unknown reduction '" + s +
-                            "' (known: single, mean, sum, min, max, first)");
+  if (std::optional<OnnxReduction> r = FindEnum<OnnxReduction>(s)) return *r;
+  throw FileError(path, "reduction: unknown reduction '" + s + "' (known: " + EnumNameList<OnnxReduction>() + ")");
 }
 
 // Minimal protobuf walking (wire format) over a bounded byte range; every length is checked
@@ -157,26 +146,11 @@ cv::Mat ToInputSize(const cv::Mat& image, const OnnxNriqaConfig& c) {
 }  // namespace
 
 std::string OnnxResizeName(OnnxResize resize) {
-  switch (resize) {
-    case OnnxResize::kNone: return "none";
-    case OnnxResize::kBilinear: return "bilinear";
-    case OnnxResize::kBicubic: return "bicubic";
-    case OnnxResize::kArea: return "area";
-    case OnnxResize::kCenterCrop: return "center_crop";
-  }
-  return "?";
+  return EnumName(resize);
 }
 
 std::string OnnxReductionName(OnnxReduction reduction) {
-  switch (reduction) {
-    case OnnxReduction::kSingle: return "single";
-    case OnnxReduction::kMean: return "mean";
-    case OnnxReduction::kSum: return "sum";
-    case OnnxReduction::kMin: return "min";
-    case OnnxReduction::kMax: return "max";
-    case OnnxReduction::kFirst: return "first";
-  }
-  return "?";
+  return EnumName(reduction);
 }
 
 void OnnxNriqaConfig::Check() const {

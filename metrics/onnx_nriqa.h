@@ -32,12 +32,21 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/json_config.h"
 
 namespace wsnerf {
 
 enum class OnnxResize { kNone, kBilinear, kBicubic, kArea, kCenterCrop };
+WSNERF_ENUM_NAMES(OnnxResize, {
+    {OnnxResize::kNone, "none"}, {OnnxResize::kBilinear, "bilinear"},
+    {OnnxResize::kBicubic, "bicubic"}, {OnnxResize::kArea, "area"},
+    {OnnxResize::kCenterCrop, "center_crop"}})
 enum class OnnxReduction { kSingle, kMean, kSum, kMin, kMax, kFirst };
+WSNERF_ENUM_NAMES(OnnxReduction, {
+    {OnnxReduction::kSingle, "single"}, {OnnxReduction::kMean, "mean"},
+    {OnnxReduction::kSum, "sum"}, {OnnxReduction::kMin, "min"}, {OnnxReduction::kMax, "max"},
+    {OnnxReduction::kFirst, "first"}})
 
 struct OnnxNriqaConfig {
   // Short name for tables and records.

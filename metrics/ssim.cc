@@ -7,25 +7,17 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/gaussian_window.h"
 #include "metrics/psnr.h"
 
 namespace wsnerf {
 
 std::string SsimConventionName(SsimConvention convention) {
-  switch (convention) {
-    case SsimConvention::kDeblurNerf: return "ssim_deblurnerf";
-    case SsimConvention::kGauss: return "ssim_gauss";
-    case SsimConvention::kMatlab: return "ssim_matlab";
-  }
-  return "?";
+  return EnumName(convention);
 }
 
 SsimConvention ParseSsimConvention(const std::string& name) {
-  if (name == "ssim_deblurnerf") return SsimConvention::kDeblurNerf;
-  if (name == "ssim_gauss") return SsimConvention::kGauss;
-  if (name == "ssim_matlab") return SsimConvention::kMatlab;
-  throw UserError("unknown SSIM convention '" + name +
-                  "' (known: ssim_deblurnerf, ssim_gauss, ssim_matlab)");
+  return ParseEnum<SsimConvention>(name, "SSIM convention");
 }
 
 void SsimParams::Check() const {
@@ -109,19 +101,10 @@ cv::Mat ToSsimImage(const at::Tensor& hwc, const SsimParams& p) {
 }
 
 cv::Mat Kernel1d(const SsimParams& p) {
-  cv::Mat k(p.window_size, 1, CV_64F);
-  const int r = p.window_size / 2;
-  double sum = 0.0;
-  for (int i = 0; i < p.window_size; ++i) {
-    const double x = i - r;
-    const double v = p.window == SsimParams::Window::kUniform
-                         ? 1.0
-                         : std::exp(-(x * x) / (2.0 * p.sigma * p.sigma));
-    k.at<double>(i) = v;
-    sum += v;
+  if (p.window == SsimParams::Window::kUniform) {
+    return cv::Mat(p.window_size, 1, CV_64F, cv::Scalar(1.0 / p.window_size));
   }
-  k /= sum;
-  return k;
+  return cv::Mat(GaussianWindow1d(p.window_size, p.sigma), /*copyData=*/true);
 }
 
 // Mean SSIM of each channel of x and y (CV_64FC(C)).

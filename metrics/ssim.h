@@ -13,10 +13,14 @@
 #include <ATen/ATen.h>
 
 #include <string>
+#include "core/enum_names.h"
 
 namespace wsnerf {
 
 enum class SsimConvention { kDeblurNerf, kGauss, kMatlab };
+WSNERF_ENUM_NAMES(SsimConvention, {
+    {SsimConvention::kDeblurNerf, "ssim_deblurnerf"}, {SsimConvention::kGauss, "ssim_gauss"},
+    {SsimConvention::kMatlab, "ssim_matlab"}})
 
 // "ssim_deblurnerf" | "ssim_gauss" | "ssim_matlab" and back; unknown names throw UserError.
 std::string SsimConventionName(SsimConvention convention);

@@ -1,25 +1,35 @@
-# The HTML report's plotting library, Chart.js (reports/vendor/chartjs/, MIT), compiled into the
-# binary as a byte array at build time so that report.html inlines it and opens offline.
-set(_wsnerf_chartjs ${CMAKE_CURRENT_SOURCE_DIR}/vendor/chartjs/chart.umd.min.js)
-set(_wsnerf_chartjs_cc ${CMAKE_CURRENT_BINARY_DIR}/chartjs_embedded.cc)
-add_custom_command(
-  OUTPUT ${_wsnerf_chartjs_cc}
-  COMMAND ${CMAKE_COMMAND} -DINPUT=${_wsnerf_chartjs} -DOUTPUT=${_wsnerf_chartjs_cc}
-          -DSYMBOL=kWsnerfChartJs -P ${CMAKE_CURRENT_SOURCE_DIR}/vendor/embed_file.cmake
-  DEPENDS ${_wsnerf_chartjs} ${CMAKE_CURRENT_SOURCE_DIR}/vendor/embed_file.cmake
-  COMMENT "Embedding Chart.js into the HTML report"
-  VERBATIM)
-set_source_files_properties(${_wsnerf_chartjs_cc} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+# Files the HTML report inlines, compiled into the binary as byte arrays at build time so that
+# report.html opens offline: its plotting library, Chart.js (reports/vendor/chartjs/, MIT), and
+# the page's own style sheet and scripts (reports/html/). wsnerf_embed_file(<file> <symbol>
+# <generated .cc>) defines `SYMBOL[]` and `SYMBOLSize` there (reports/html_assets.cc reads them)
+# and adds the .cc to _wsnerf_embedded_cc.
+set(_wsnerf_embedded_cc "")
+function(wsnerf_embed_file input symbol output)
+  add_custom_command(
+    OUTPUT ${output}
+    COMMAND ${CMAKE_COMMAND} -DINPUT=${input} -DOUTPUT=${output}
+            -DSYMBOL=${symbol} -P ${CMAKE_CURRENT_SOURCE_DIR}/vendor/embed_file.cmake
+    DEPENDS ${input} ${CMAKE_CURRENT_SOURCE_DIR}/vendor/embed_file.cmake
+    COMMENT "Embedding ${input} into the HTML report"
+    VERBATIM)
+  set_source_files_properties(${output} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+  set(_wsnerf_embedded_cc ${_wsnerf_embedded_cc} ${output} PARENT_SCOPE)
+endfunction()
+wsnerf_embed_file(${CMAKE_CURRENT_SOURCE_DIR}/vendor/chartjs/chart.umd.min.js kWsnerfChartJs
+                  ${CMAKE_CURRENT_BINARY_DIR}/chartjs_embedded.cc)
+wsnerf_embed_file(${CMAKE_CURRENT_SOURCE_DIR}/html/report.css kWsnerfReportCss
+                  ${CMAKE_CURRENT_BINARY_DIR}/report_css_embedded.cc)
+wsnerf_embed_file(${CMAKE_CURRENT_SOURCE_DIR}/html/error_capture.js kWsnerfErrorCaptureJs
+                  ${CMAKE_CURRENT_BINARY_DIR}/error_capture_js_embedded.cc)
+wsnerf_embed_file(${CMAKE_CURRENT_SOURCE_DIR}/html/report.js kWsnerfReportJs
+                  ${CMAKE_CURRENT_BINARY_DIR}/report_js_embedded.cc)
 
 wsnerf_library(wsnerf_reports
   SOURCES matrix.cc matrix_progress.cc quick_job.cc regress.cc result_store.cc runner.cc
-          significance.cc tables.cc html_report.cc ${_wsnerf_chartjs_cc}
-  DEPS wsnerf_core wsnerf_methods wsnerf_datasets fmt::fmt)
-# The quick job trains the 2D executors when their library (ws_nerf/, train-deblur) is built.
-if(TARGET wsnerf_nafnet)
-  target_link_libraries(wsnerf_reports PUBLIC wsnerf_nafnet)
-  target_compile_definitions(wsnerf_reports PRIVATE WSNERF_HAVE_NAFNET)
-endif()
+          significance.cc tables.cc html_assets.cc html_charts.cc html_escape.cc html_images.cc
+          html_report.cc html_tables.cc ${_wsnerf_embedded_cc}
+  DEPS wsnerf_core wsnerf_methods wsnerf_networks wsnerf_datasets fmt::fmt
+  PRIVATE_DEPS PkgConfig::OIIO)
 # Matrix entries external:<method> resolve and run through baselines_adapters/ (when built).
 if(TARGET wsnerf_baselines_adapters)
   target_link_libraries(wsnerf_reports PUBLIC wsnerf_baselines_adapters)
@@ -40,7 +50,7 @@ else()
   endif()
 endif()
 if(_wsnerf_plot_missing)
-  message(STATUS "${_wsnerf_plot_missing} not found: `wsnerf plot` is not built")
+  wsnerf_not_built("${_wsnerf_plot_missing} not found: `wsnerf plot` and wsnerf_plot_test")
 else()
   wsnerf_library(wsnerf_plot SOURCES plot.cc reward_signal.cc DEPS wsnerf_core PRIVATE_DEPS PkgConfig::PLPLOT)
   # Whoever links the reports gets the plots (and WSNERF_HAVE_PLOT for the subcommand table).
@@ -61,22 +71,16 @@ wsnerf_test(wsnerf_html_report_e2e_test
   SOURCES html_report_e2e_test.cc
   DEPS wsnerf_core ${OpenCV_LIBS}
   LABELS e2e
-  TIMEOUT 300)
-if(TARGET wsnerf_html_report_e2e_test)
-  target_compile_definitions(wsnerf_html_report_e2e_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
-  add_dependencies(wsnerf_html_report_e2e_test wsnerf)
-endif()
+  TIMEOUT 300
+  RUNS_WSNERF)
 
 # regress_e2e_test: the tiny matrix against configs/baselines/tiny.json (~3 min on 2 cores).
 wsnerf_test(wsnerf_reports_e2e_test
   SOURCES quick_e2e_test.cc regress_e2e_test.cc
   DEPS wsnerf_core
   LABELS e2e
-  TIMEOUT 900)
-if(TARGET wsnerf_reports_e2e_test)
-  target_compile_definitions(wsnerf_reports_e2e_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
-  add_dependencies(wsnerf_reports_e2e_test wsnerf)
-endif()
+  TIMEOUT 900
+  RUNS_WSNERF)
 
 # kill_resume_e2e_test: `wsnerf bench` killed with SIGKILL in the middle of a job (the runner
 # alone, whose job must die with it, then its process group) and rerun: nothing finished is
@@ -86,11 +90,8 @@ wsnerf_test(wsnerf_kill_resume_e2e_test
   SOURCES kill_resume_e2e_test.cc
   DEPS wsnerf_core
   LABELS e2e
-  TIMEOUT 600)
-if(TARGET wsnerf_kill_resume_e2e_test)
-  target_compile_definitions(wsnerf_kill_resume_e2e_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
-  add_dependencies(wsnerf_kill_resume_e2e_test wsnerf)
-endif()
+  TIMEOUT 600
+  RUNS_WSNERF)
 
 # slurm_e2e_test: a real single-node Slurm (its own munged, slurmctld and slurmd in a temporary
 # folder, free ports) runs `bench --slurm`'s array and afterany tables job; the tables must equal
@@ -101,11 +102,8 @@ wsnerf_test(wsnerf_slurm_e2e_test
   SOURCES slurm_e2e_test.cc
   DEPS wsnerf_core
   LABELS slurm
-  TIMEOUT 600)
-if(TARGET wsnerf_slurm_e2e_test)
-  target_compile_definitions(wsnerf_slurm_e2e_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
-  add_dependencies(wsnerf_slurm_e2e_test wsnerf)
-endif()
+  TIMEOUT 600
+  RUNS_WSNERF)
 
 # libFuzzer target for matrix files (-DWSNERF_FUZZ=ON with clang; ci/fuzz.sh).
 wsnerf_fuzz(matrix_fuzz SOURCES matrix_fuzz.cc DEPS wsnerf_reports)
@@ -118,8 +116,5 @@ wsnerf_test(wsnerf_colmap_matrix_e2e_test
   SOURCES colmap_matrix_e2e_test.cc
   DEPS wsnerf_core
   LABELS e2e
-  TIMEOUT 600)
-if(TARGET wsnerf_colmap_matrix_e2e_test)
-  target_compile_definitions(wsnerf_colmap_matrix_e2e_test PRIVATE WSNERF_EXE="$<TARGET_FILE:wsnerf>")
-  add_dependencies(wsnerf_colmap_matrix_e2e_test wsnerf)
-endif()
+  TIMEOUT 600
+  RUNS_WSNERF)

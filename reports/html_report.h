@@ -17,6 +17,10 @@
 #include <vector>
 
 #include "core/json_config.h"
+// Callers of the report also use these: ChartJsSource, ChartJsVersion; HtmlEscape,
+// Base64Encode, JsonForScript.
+#include "reports/html_assets.h"
+#include "reports/html_escape.h"
 #include "reports/result_store.h"
 
 namespace wsnerf {
@@ -35,17 +39,6 @@ struct HtmlReportOptions {
   size_t max_image_bytes = 4u << 20;
   void Check() const;
 };
-
-// &, <, >, " and ' as character references.
-std::string HtmlEscape(const std::string& text);
-std::string Base64Encode(const std::string& bytes);
-// JSON text that is safe inside <script type="application/json">: every '<' is written \u003c
-// (so no "</script>" can end the element); invalid UTF-8 is replaced, not thrown.
-std::string JsonForScript(const Json& value);
-
-// The vendored Chart.js UMD build compiled into the binary, and its version.
-const std::string& ChartJsSource();
-const char* ChartJsVersion();
 
 // The page for `records` (reports/result_store.h). Run folders (the folder of each record's
 // results.json) give telemetry.jsonl and renders; results.json's scene_dir gives ground truth

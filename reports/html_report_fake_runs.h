@@ -2,7 +2,8 @@
 // Tests only: a small synthetic folder of runs for the HTML report (no training): a BlurRF-like
 // motion scene (blur/ training views, nv/ sharp test views 000 and 008, hold=8) and a real-like
 // scene whose results.json names no scene folder; per (dataset, scene, method, seed) a
-// results.json, renders/test/<view>.png and telemetry.jsonl (ctrl_* keys for ws-nerf).
+// results.json, renders/test/<view>.png and telemetry.jsonl (ctrl_* keys for ws-nerf). And, in
+// memory only, records whose paired tests put the significance dagger on known cells.
 
 #include <algorithm>
 #include <cmath>
@@ -15,6 +16,7 @@
 
 #include "core/atomic_file.h"
 #include "core/json_config.h"
+#include "reports/result_store.h"
 
 namespace wsnerf::testing {
 
@@ -106,6 +108,50 @@ inline std::string WriteFakeRuns(const std::string& root) {
     }
   }
   return runs;
+}
+
+// Records of one motion scene, six seeds each, for three methods of Table I: six (scene, seed)
+// pairs, so that the paired sign-flip test (reports/significance.h) can reach 5% (its smallest
+// p-value is 2 / 2^6 = 0.031) but need not. Per column of Table I's motion group:
+//   PSNR (higher is better): alpha best; beta 1 dB below it on every seed (p = 0.031); gamma
+//     above or below it by turns (p = 0.56: the dagger).
+//   SSIM: gamma best; alpha 0.05 below it on every seed (p = 0.031); beta above or below it by
+//     turns (p = 0.56: the dagger).
+//   LPIPS (lower is better): alpha best; beta and gamma worse on every seed (p = 0.031 each).
+// So Table I's daggers are exactly (gamma, PSNR) and (beta, SSIM). Each record's folder is
+// below `root` and holds nothing (the report notes the missing telemetry and renders).
+inline std::vector<RunRecord> SignificanceRecords(const std::string& root) {
+  const double kTurns[6] = {0.3, -0.4, 0.2, -0.5, 0.3, -0.6};  // sum -0.7: below on average
+  std::vector<RunRecord> records;
+  for (const std::string method : {"alpha", "beta", "gamma"}) {
+    for (int seed = 0; seed < 6; ++seed) {
+      const double psnr_alpha = 30 + 0.1 * seed, ssim_gamma = 0.8 + 0.01 * seed,
+                   lpips_alpha = 0.2 + 0.01 * seed;
+      double psnr = psnr_alpha, ssim = ssim_gamma, lpips = lpips_alpha;
+      if (method == "alpha") {
+        ssim = ssim_gamma - 0.05;
+      } else if (method == "beta") {
+        psnr = psnr_alpha - 1;
+        ssim = ssim_gamma + kTurns[seed] / 20;
+        lpips = lpips_alpha + 0.1;
+      } else {
+        psnr = psnr_alpha + kTurns[seed];
+        lpips = lpips_alpha + 0.05;
+      }
+      RunRecord r;
+      r.path = root + "/" + method + "/seed" + std::to_string(seed) + "/results.json";
+      r.method = method;
+      r.dataset = "motion";
+      r.scene = "scene000";
+      r.seed = static_cast<uint64_t>(seed);
+      r.protocol = "blurrf";
+      r.mean = {{"psnr", psnr}, {"ssim_deblurnerf", ssim}, {"lpips_alex", lpips}};
+      r.results = {{"method", method}, {"dataset", r.dataset}, {"scene", r.scene},
+                   {"seed", seed},     {"mean", r.mean}};
+      records.push_back(r);
+    }
+  }
+  return records;
 }
 
 }  // namespace wsnerf::testing

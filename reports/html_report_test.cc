@@ -3,8 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <map>
 #include <regex>
+#include <set>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "core/atomic_file.h"
 #include "core/testing.h"
@@ -27,6 +31,26 @@ Json InlinedData(const std::string& html) {
   EXPECT_NE(begin, std::string::npos);
   const size_t end = html.find("</script>", begin);
   return Json::parse(html.substr(begin + open.size(), end - begin - open.size()));
+}
+
+// The cells of our table `id`: row name -> the markup of each <td>, in column order.
+std::map<std::string, std::vector<std::string>> OursCells(const std::string& html,
+                                                          const std::string& id) {
+  const size_t begin = html.find("<table id=\"" + id + "\"");
+  EXPECT_NE(begin, std::string::npos) << id;
+  const std::string table = html.substr(begin, html.find("</table>", begin) - begin);
+  std::map<std::string, std::vector<std::string>> rows;
+  const std::string row_open = "<tr><th class=\"row\">";
+  for (size_t at = table.find(row_open); at != std::string::npos;
+       at = table.find(row_open, at + 1)) {
+    const size_t name_end = table.find("</th>", at);
+    const size_t row_end = table.find("</tr>", name_end);
+    std::vector<std::string>& cells =
+        rows[table.substr(at + row_open.size(), name_end - at - row_open.size())];
+    for (size_t td = table.find("<td", name_end); td < row_end; td = table.find("<td", td + 1))
+      cells.push_back(table.substr(td, table.find("</td>", td) - td));
+  }
+  return rows;
 }
 
 TEST(HtmlReportTest, EscapesMarkupCharacters) {
@@ -122,6 +146,74 @@ TEST_F(HtmlReportRunsTest, SignificanceMarkFollowsThePairedTest) {
   EXPECT_TRUE(any_ns);
   EXPECT_NE(html.find("<span class=\"dagger\">†</span>"), std::string::npos);
   EXPECT_NE(html.find("paired sign-flip permutation"), std::string::npos);
+}
+
+// Six pairs per cell, some differences significant at 5% and some not
+// (testing::SignificanceRecords): the dagger, and the "ns" shading, are on exactly the cells whose
+// paired test cannot tell them from their column's best.
+TEST(HtmlReportSignificanceTest, DaggerMarksExactlyTheCellsThePairedTestCannotSeparate) {
+  const std::string dir = testing::MakeTempDir("html_report_significance");
+  const std::vector<RunRecord> records = testing::SignificanceRecords(dir);
+  const std::set<std::pair<std::string, std::string>> daggers = {
+      {"gamma", "motion:psnr"}, {"beta", "motion:ssim_deblurnerf"}};
+  const Table table = BuildTable(TableOneSpec(), records);
+  ASSERT_EQ(table.rows, (std::vector<std::string>{"alpha", "beta", "gamma"}));
+  std::vector<std::string> columns;
+  for (const ColumnGroup& g : table.spec.groups)
+    for (const std::string& m : g.metrics) columns.push_back(g.name + ":" + m);
+  // The fixture's p-values: two tested cells per motion column, the rest of the table empty.
+  int tested = 0;
+  for (size_t r = 0; r < table.rows.size(); ++r) {
+    for (size_t c = 0; c < columns.size(); ++c) {
+      const Cell& cell = table.cells[r][c];
+      if (!cell.p_value) continue;
+      ++tested;
+      EXPECT_EQ(cell.pairs, 6);
+      EXPECT_EQ(cell.NotSignificant(), daggers.count({table.rows[r], columns[c]}) == 1)
+          << table.rows[r] << " " << columns[c] << ": p = " << *cell.p_value;
+    }
+  }
+  EXPECT_EQ(tested, 6);
+
+  const std::string html = BuildHtmlReport(records, std::nullopt, {}, nullptr);
+  const auto cells = OursCells(html, "table-1");
+  ASSERT_EQ(cells.size(), 3u);
+  for (const auto& [row, tds] : cells) {
+    ASSERT_EQ(tds.size(), columns.size()) << row;
+    for (size_t c = 0; c < columns.size(); ++c) {
+      const bool expected = daggers.count({row, columns[c]}) == 1;
+      const std::string open_tag = tds[c].substr(0, tds[c].find('>'));
+      EXPECT_EQ(tds[c].find("<span class=\"dagger\">†</span>") != std::string::npos, expected)
+          << row << " " << columns[c] << ": " << tds[c];
+      EXPECT_EQ(open_tag.find(" ns") != std::string::npos, expected) << row << " " << columns[c];
+    }
+  }
+  // Nowhere else (Table II has none of these methods).
+  EXPECT_EQ(Count(html, "<span class=\"dagger\">†</span>"), 2u);
+  std::filesystem::remove_all(dir);
+}
+
+// A method whose runs used random-init DINOv2 (as every ws-nerf run without its weights does):
+// every one of its cells carries the mark and the note names it; the other rows carry none.
+TEST(HtmlReportNotRealTest, CellsOfRunsWithRandomWeightsAreMarkedAndExplained) {
+  const std::string dir = testing::MakeTempDir("html_report_not_real");
+  std::vector<RunRecord> records = testing::SignificanceRecords(dir);
+  for (RunRecord& r : records) {
+    if (r.method != "beta") continue;
+    r.results["weights"] = {{"dinov2", {{"random-init", true}, {"seed", 0}}}};
+    r = ParseRunRecord(r.results, r.path);
+  }
+  const std::string html = BuildHtmlReport(records, std::nullopt, {}, nullptr);
+  const std::string mark = "<span class=\"not-real\">‡</span>";
+  for (const auto& [row, tds] : OursCells(html, "table-1")) {
+    for (const std::string& td : tds) {
+      if (td.find("class=\"missing") != std::string::npos) continue;  // no run: nothing to mark
+      EXPECT_EQ(td.find(mark) != std::string::npos, row == "beta") << row << ": " << td;
+    }
+  }
+  EXPECT_NE(html.find("computed with weights that were not real"), std::string::npos);
+  EXPECT_NE(html.find("beta: DINOv2 random-init"), std::string::npos);
+  std::filesystem::remove_all(dir);
 }
 
 TEST_F(HtmlReportRunsTest, DataImagesAndScriptsAreInlined) {

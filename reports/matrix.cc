@@ -4,8 +4,8 @@
 #include <filesystem>
 
 #include "core/external_method.h"
+#include "engine/trainer/train_presets.h"
 #include "methods/method_registry.h"
-#include "methods/presets.h"
 #ifdef WSNERF_HAVE_ADAPTERS
 #include "baselines_adapters/adapter_spec.h"
 #endif
@@ -30,14 +30,11 @@ void CheckMethodName(const std::string& method) {
 }  // namespace
 
 PosesSource ParsePosesSource(const std::string& name, const std::string& context) {
-  if (name == "given") return PosesSource::kGiven;
-  if (name == "colmap") return PosesSource::kColmap;
-  throw UserError(context + ": must be \"given\" (the scene's pose files) or \"colmap\" "
-                  "(estimated from the images), got '" + name + "'");
+  return ParseEnum<PosesSource>(name, context);
 }
 
 const char* PosesSourceName(PosesSource source) {
-  return source == PosesSource::kColmap ? "colmap" : "given";
+  return EnumName(source);
 }
 
 void MatrixSpec::Check() const {

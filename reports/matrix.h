@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/json_config.h"
 
 namespace wsnerf {
@@ -17,6 +18,7 @@ namespace wsnerf {
 // run, cached under <runs_root>/<matrix>/colmap/<dataset>/; see reports/runner.h and
 // datasets/colmap_scene.h).
 enum class PosesSource { kGiven, kColmap };
+WSNERF_ENUM_NAMES(PosesSource, {{PosesSource::kGiven, "given"}, {PosesSource::kColmap, "colmap"}})
 // UserError naming `context` for anything but "given" or "colmap".
 PosesSource ParsePosesSource(const std::string& name, const std::string& context);
 const char* PosesSourceName(PosesSource source);

@@ -7,19 +7,19 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <mutex>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/json_config.h"
+#include "core/telemetry_file.h"
+#include "reports/telemetry_panels.h"
 
 namespace wsnerf {
 namespace fs = std::filesystem;
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr const char* kDevice = "pngcairo";
 // Series with at most this many points also get a marker at each point: a sparse key (probe
 // PSNR every few hundred steps) is otherwise a few unmarked kinks.
@@ -44,29 +44,6 @@ constexpr int kLegendPixelsPerChar = 11;
 // Narrowest data area a panel keeps when a long key would widen the legend further.
 constexpr int kMinDataWidth = 200;
 
-struct PanelSpec {
-  const char* title;
-  const char* y_label;
-  bool log_y;
-  std::vector<const char*> keys;
-  const char* prefix;  // every key with this prefix, after `keys` ("" = none)
-};
-
-// SPEC section 6 "Telemetry", grouped by what is read together.
-const std::vector<PanelSpec>& StandardPanels() {
-  static const std::vector<PanelSpec> kPanels = {
-      {"confidence and damping", "value", false, {"ctrl_confidence", "ctrl_damp"}, ""},
-      {"routing weights", "weight", false, {}, "ctrl_route_"},
-      {"reward", "value", false, {"ctrl_reward", "ctrl_reward_ema", "ctrl_reward_var"}, ""},
-      {"loss terms", "loss (log scale)", true,
-       {"loss_recon", "loss_guide", "loss_reg", "ctrl_loss", "loss"}, ""},
-      {"probe PSNR", "PSNR (dB)", false, {"probe_psnr"}, ""},
-      {"mask / gate / offset", "value", false,
-       {"ctrl_mask_mean", "ctrl_gate_mean", "ctrl_offset"}, ""},
-  };
-  return kPanels;
-}
-
 // ctrl_route_2 before ctrl_route_10: numeric suffixes compare as numbers.
 bool SuffixLess(const std::string& a, const std::string& b, size_t prefix_length) {
   const std::string sa = a.substr(prefix_length), sb = b.substr(prefix_length);
@@ -75,10 +52,6 @@ bool SuffixLess(const std::string& a, const std::string& b, size_t prefix_length
   if (na && nb && sa.size() != sb.size()) return sa.size() < sb.size();
   if (na != nb) return na;
   return sa < sb;
-}
-
-bool IsBlank(const std::string& line) {
-  return line.find_first_not_of(" \t\r") == std::string::npos;
 }
 
 // PLplot reads '#' as the start of an escape sequence (#u superscript, ...): double it.
@@ -286,38 +259,9 @@ void PlotOptions::Check() const {
 }
 
 std::map<std::string, PlotSeries> ReadTelemetrySeries(const std::string& path) {
-  std::ifstream in(path);
-  WSNERF_FILE_CHECK(in.good(), path, "cannot open telemetry");
   std::map<std::string, PlotSeries> series;
-  std::string line;
-  int number = 0;
-  while (std::getline(in, line)) {
-    ++number;
-    if (IsBlank(line)) continue;
-    const Json record = Json::parse(line, nullptr, /*allow_exceptions=*/false);
-    WSNERF_FILE_CHECK(!record.is_discarded(), path, "line ", number, " is not valid JSON");
-    WSNERF_FILE_CHECK(record.is_object(), path, "line ", number, " is not a JSON object");
-    const auto step = record.find("step");
-    WSNERF_FILE_CHECK(step != record.end() && step->is_number(), path, "line ", number,
-                      " has no numeric \"step\"");
-    for (auto it = record.begin(); it != record.end(); ++it) {
-      if (it.key() == "step") continue;
-      double value;
-      if (it->is_number()) {
-        value = it->get<double>();
-      } else if (it->is_boolean()) {
-        value = it->get<bool>() ? 1.0 : 0.0;
-      } else if (it->is_null()) {
-        value = kNaN;
-      } else {
-        continue;
-      }
-      PlotSeries& s = series[it.key()];
-      s.key = it.key();
-      s.steps.push_back(step->get<double>());
-      s.values.push_back(value);
-    }
-  }
+  for (auto& [key, s] : TelemetrySeriesOf(ReadTelemetryFile(path).records))
+    series[key] = PlotSeries{key, std::move(s.steps), std::move(s.values)};
   return series;
 }
 
@@ -327,9 +271,9 @@ std::vector<PlotPanel> TelemetryPanels(const std::map<std::string, PlotSeries>& 
   std::vector<PlotPanel> panels;
   if (!keys.empty()) {
     // A key of the standard layout keeps its axis (log for losses, dB for PSNR) on its own.
-    std::map<std::string, const PanelSpec*> spec_of;
-    for (const PanelSpec& spec : StandardPanels()) {
-      for (const char* key : spec.keys) spec_of[key] = &spec;
+    std::map<std::string, const TelemetryPanelSpec*> spec_of;
+    for (const TelemetryPanelSpec& spec : StandardTelemetryPanels()) {
+      for (const std::string& key : spec.keys) spec_of[key] = &spec;
     }
     for (const std::string& key : keys) {
       const auto it = series.find(key);
@@ -347,9 +291,9 @@ std::vector<PlotPanel> TelemetryPanels(const std::map<std::string, PlotSeries>& 
     }
     return panels;
   }
-  for (const PanelSpec& spec : StandardPanels()) {
+  for (const TelemetryPanelSpec& spec : StandardTelemetryPanels()) {
     PlotPanel panel{spec.title, spec.y_label, spec.log_y, {}};
-    for (const char* key : spec.keys) {
+    for (const std::string& key : spec.keys) {
       const auto it = series.find(key);
       if (it != series.end()) panel.series.push_back(it->second);
     }

@@ -39,10 +39,10 @@ struct PlotOptions {
   void Check() const;
 };
 
-// Reads telemetry for plotting, keyed by telemetry key. Every non-empty line must be a JSON
-// object with a numeric "step"; otherwise FileError naming the path and the line number.
-// Numbers and booleans are values, null is a NaN; strings (an event line's "event") and other
-// types are not plottable and are left out.
+// Reads telemetry for plotting (core/telemetry_file.h, strict), keyed by telemetry key. Every
+// non-blank line must be a JSON object with a numeric "step"; otherwise FileError naming the path
+// and the line number. Numbers and booleans are values, null is a NaN; strings (an event line's
+// "event") and other types are not plottable and are left out.
 std::map<std::string, PlotSeries> ReadTelemetrySeries(const std::string& path);
 
 // The panels of the standard layout whose keys occur in `series` (a panel with none is left

@@ -6,15 +6,15 @@
 #include <set>
 
 #include "core/error.h"
+#include "core/external_method.h"
 #include "core/json_config.h"
 #include "core/progress.h"
 #include "datasets/generator.h"
+#include "methods/method_registry.h"
+#include "networks/deblur_training.h"
 #include "reports/html_report.h"
 #include "reports/runner.h"
 #include "reports/tables.h"
-#ifdef WSNERF_HAVE_NAFNET
-#include "ws_nerf/deblur_training.h"
-#endif
 
 namespace wsnerf {
 namespace fs = std::filesystem;
@@ -80,7 +80,6 @@ std::string TrainExecutors(const QuickJobOptions& options, const fs::path& root,
     std::printf("no method of the matrix needs them: skipped\n");
     return "";
   }
-#ifdef WSNERF_HAVE_NAFNET
   TrainDeblurRequest request;
   request.data_dir = (root / "data").string();
   request.out_dir = (root / "executors" / options.preset).string();
@@ -89,13 +88,6 @@ std::string TrainExecutors(const QuickJobOptions& options, const fs::path& root,
   std::printf("%s %s\n", outcome.skipped ? "executors already trained (kept):" : "executors:",
               outcome.results_path.c_str());
   return request.out_dir;
-#else
-  (void)options;
-  (void)root;
-  std::printf("NOT AVAILABLE: the NAFNet library is not built; methods that need the "
-              "executors (deepdeblurrf, ws-nerf and its ablations) are dropped.\n");
-  return "";
-#endif
 }
 
 }  // namespace
@@ -129,19 +121,18 @@ bool MatrixNeedsExecutors(const MatrixSpec& spec) {
   return needs;
 }
 
-void DropMethodsNeedingExecutors(MatrixSpec* spec) {
-  auto drop = [](std::vector<std::string>* methods) {
-    methods->erase(std::remove_if(methods->begin(), methods->end(), NeedsExecutors),
-                   methods->end());
-  };
-  drop(&spec->methods);
-  std::vector<MatrixDataset> kept;
-  for (MatrixDataset& d : spec->datasets) {
-    const bool had_list = !d.methods.empty();
-    drop(&d.methods);
-    if (!had_list || !d.methods.empty()) kept.push_back(d);
+void CheckMatrixMethodsRun(const MatrixSpec& spec) {
+  std::vector<std::string> methods = spec.methods;
+  for (const MatrixDataset& d : spec.datasets) methods.insert(methods.end(), d.methods.begin(), d.methods.end());
+  for (const std::string& method : methods) {
+    if (IsExternalMethod(method)) continue;  // resolved through its adapter spec by the runner
+    try {
+      FindMethod(method);
+    } catch (const UserError& e) {
+      throw UserError("quick: method '" + method + "' of the matrix cannot run in this build (" +
+                      e.what() + ")");
+    }
   }
-  spec->datasets = kept;
 }
 
 void UseExecutors(const std::string& executors_dir, MatrixSpec* spec) {
@@ -173,12 +164,11 @@ QuickJobResult RunQuickJob(const QuickJobOptions& options) {
   MatrixSpec spec = options.matrix_path.empty()
                         ? QuickMatrix(options.preset, root.string())
                         : ReadMatrixFile(options.matrix_path, root.string());
+  // Every method of the matrix runs or the job stops: a method that cannot run in this build is
+  // an error naming it (FindMethod), never a silently shorter table.
+  CheckMatrixMethodsRun(spec);
   const std::string executors = TrainExecutors(options, root, spec);
-  if (executors.empty()) {
-    DropMethodsNeedingExecutors(&spec);
-  } else {
-    UseExecutors(executors, &spec);
-  }
+  if (!executors.empty()) UseExecutors(executors, &spec);
 
   Stage("bench", "the quick matrix (methods x scenes x seeds)");
   std::string overrides;

@@ -47,9 +47,8 @@ const std::vector<std::string>& QuickBudgetOverrides();
 // Methods that train towards the 2D executors' estimates (deepdeblurrf, ws-nerf and ablations).
 bool NeedsExecutors(const std::string& method);
 bool MatrixNeedsExecutors(const MatrixSpec& spec);
-// Without executors: those methods leave the matrix; a dataset whose own method list empties
-// leaves with them (an empty list would mean "every method").
-void DropMethodsNeedingExecutors(MatrixSpec* spec);
+// UserError naming the first native method of the matrix that this build cannot run.
+void CheckMatrixMethodsRun(const MatrixSpec& spec);
 // Points the methods that need them at a finished train-deblur folder (method override
 // method_options.executors=DIR).
 void UseExecutors(const std::string& executors_dir, MatrixSpec* spec);

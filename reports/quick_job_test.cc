@@ -85,18 +85,16 @@ MatrixSpec TwoDatasets() {
   return spec;
 }
 
-TEST(QuickJobTest, WithoutExecutorsGuidedMethodsAndDatasetsLeftEmptyAreDropped) {
+TEST(QuickJobTest, AMethodTheBuildCannotRunStopsTheJobNamingIt) {
   MatrixSpec spec = TwoDatasets();
-  EXPECT_TRUE(MatrixNeedsExecutors(spec));
-  DropMethodsNeedingExecutors(&spec);
-  EXPECT_EQ(spec.methods, (std::vector<std::string>{"nerf", "bad-nerf"}));
-  // "defocus" listed only a guided method: dropped, as its emptied list would mean every method.
-  ASSERT_EQ(spec.datasets.size(), 2u);
-  EXPECT_EQ(spec.datasets[0].name, "motion");
-  EXPECT_TRUE(spec.datasets[0].methods.empty());
-  EXPECT_EQ(spec.datasets[1].name, "real");
-  EXPECT_EQ(spec.datasets[1].methods, std::vector<std::string>{"nerf"});
-  EXPECT_FALSE(MatrixNeedsExecutors(spec));
+  EXPECT_NO_THROW(CheckMatrixMethodsRun(spec));
+  spec.datasets[1].methods.push_back("ws-nerf/no-such-part");
+  try {
+    CheckMatrixMethodsRun(spec);
+    FAIL() << "an unknown method must stop the job";
+  } catch (const UserError& e) {
+    EXPECT_NE(std::string(e.what()).find("'ws-nerf/no-such-part'"), std::string::npos) << e.what();
+  }
 }
 
 TEST(QuickJobTest, ExecutorsReachEveryGuidedMethodIncludingDatasetOnlyOnes) {

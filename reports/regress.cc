@@ -215,7 +215,7 @@ Baseline ReadBaseline(const std::string& path) {
                         j["version"].get<int>() == kVersion,
                     path, "field 'version' must be ", kVersion);
   Baseline b;
-  b.source = j.value("source", "");
+  b.source = j.value("source", Json());
   if (j.contains("tolerances")) {
     WSNERF_FILE_CHECK(j["tolerances"].is_object(), path, "field 'tolerances' must be an object");
     for (auto it = j["tolerances"].begin(); it != j["tolerances"].end(); ++it) {
@@ -284,123 +284,142 @@ void RegressOptions::Check() const {
   for (const std::string& r : requirements) ParseRequirement(r);
 }
 
+namespace {
+
+using CellsByKey = std::map<std::string, const BaselineCell*>;
+
+// A baseline cell against the results' cell of the same key, like for like: the seeds of the
+// baseline that the results have too.
+CellComparison CompareCell(const BaselineCell& base, const CellsByKey& now_by_key,
+                           const Tolerances& tolerances, bool allow_missing) {
+  CellComparison cmp{base.Key(),  base.method,  base.dataset, base.scene,
+                     base.metric, {},           std::nullopt, std::nullopt,
+                     0,           Verdict::kOk, false};
+  cmp.tolerance = ToleranceFor(tolerances, base.metric, !base.scene.empty());
+  auto it = now_by_key.find(cmp.key);
+  double b = 0, n = 0;
+  if (it != now_by_key.end()) {
+    for (const auto& [seed, v] : base.values) {
+      auto nv = it->second->values.find(seed);
+      if (nv == it->second->values.end()) continue;
+      cmp.seeds.push_back(seed);
+      b += v;
+      n += nv->second;
+    }
+  }
+  if (cmp.seeds.size() < base.values.size()) {
+    // A baseline seed the results lack is missing, even when other seeds compare.
+    cmp.verdict = Verdict::kMissing;
+    cmp.baseline = base.Mean();
+    cmp.failed = !allow_missing;
+    if (!cmp.seeds.empty()) {
+      cmp.now = n / static_cast<double>(cmp.seeds.size());
+    }
+  } else {
+    cmp.baseline = b / static_cast<double>(cmp.seeds.size());
+    cmp.now = n / static_cast<double>(cmp.seeds.size());
+    const double gain = (base.higher_is_better ? 1.0 : -1.0) * (*cmp.now - *cmp.baseline);
+    cmp.verdict = gain < -cmp.tolerance  ? Verdict::kWorse
+                  : gain > cmp.tolerance ? Verdict::kBetter
+                                         : Verdict::kOk;
+    cmp.failed = cmp.verdict == Verdict::kWorse;
+  }
+  return cmp;
+}
+
+// A results' cell the baseline does not have.
+CellComparison NewCell(const BaselineCell& c) {
+  CellComparison cmp{c.Key(),      c.method, c.dataset, c.scene,       c.metric, {},
+                     std::nullopt, c.Mean(), 0,         Verdict::kNew, false};
+  for (const auto& [seed, v] : c.values) {
+    (void)v;
+    cmp.seeds.push_back(seed);
+  }
+  return cmp;
+}
+
+// One must-beat requirement, on every dataset whose results have both methods.
+void CheckRequirement(const std::string& text, const std::vector<BaselineCell>& now_cells,
+                      const CellsByKey& now_by_key, RegressReport* report) {
+  const Requirement req = ParseRequirement(text);
+  std::set<std::string> datasets;
+  for (const BaselineCell& c : now_cells)
+    if (c.scene.empty() && c.metric == req.metric && c.method == req.better &&
+        (req.dataset.empty() || c.dataset == req.dataset))
+      datasets.insert(c.dataset);
+  bool any = false;
+  for (const std::string& dataset : datasets) {
+    RequirementCheck check{text, dataset, std::nullopt, std::nullopt, false, ""};
+    auto key = [&](const std::string& method) {
+      BaselineCell cell;
+      cell.method = method;
+      cell.dataset = dataset;
+      cell.metric = req.metric;
+      return cell.Key();
+    };
+    auto a = now_by_key.find(key(req.better));
+    auto b = now_by_key.find(key(req.worse));
+    if (b == now_by_key.end()) continue;  // B not run on this dataset: nothing to compare
+    any = true;
+    check.better_value = a->second->Mean();
+    check.worse_value = b->second->Mean();
+    const double gain =
+        (a->second->higher_is_better ? 1.0 : -1.0) * (*check.better_value - *check.worse_value);
+    check.passed = gain > req.margin;
+    check.message =
+        fmt::format("{} {} {} {} {} (by {:+.6g}, needs > {:g})", req.better,
+                    FormatValue(check.better_value), check.passed ? "beats" : "does NOT beat",
+                    req.worse, FormatValue(check.worse_value), gain, req.margin);
+    report->failures += !check.passed;
+    report->requirements.push_back(check);
+  }
+  if (!any) {
+    // A must-beat guard that cannot be evaluated must not pass silently.
+    RequirementCheck check{
+        text,
+        req.dataset,
+        std::nullopt,
+        std::nullopt,
+        false,
+        "no dataset has both " + req.better + " and " + req.worse + " with " + req.metric};
+    report->failures += 1;
+    report->requirements.push_back(check);
+  }
+}
+
+}  // namespace
+
 RegressReport Regress(const Baseline& baseline, const std::vector<RunRecord>& records,
                       const RegressOptions& options) {
   options.Check();
   Tolerances tolerances = baseline.tolerances;
   for (const auto& [k, v] : options.tolerances) tolerances[k] = v;
   const std::vector<BaselineCell> now_cells = BuildCells(records);
-  std::map<std::string, const BaselineCell*> now_by_key;
+  CellsByKey now_by_key;
   for (const BaselineCell& c : now_cells) now_by_key[c.Key()] = &c;
 
   RegressReport report;
   std::set<std::string> seen;
   for (const BaselineCell& base : baseline.cells) {
-    CellComparison cmp{base.Key(), base.method, base.dataset, base.scene, base.metric,
-                       {}, std::nullopt, std::nullopt, 0, Verdict::kOk, false};
+    const CellComparison cmp = CompareCell(base, now_by_key, tolerances, options.allow_missing);
     seen.insert(cmp.key);
-    cmp.tolerance = ToleranceFor(tolerances, base.metric, !base.scene.empty());
-    auto it = now_by_key.find(cmp.key);
-    // Like for like: the seeds of the baseline that the results have too.
-    double b = 0, n = 0;
-    if (it != now_by_key.end()) {
-      for (const auto& [seed, v] : base.values) {
-        auto nv = it->second->values.find(seed);
-        if (nv == it->second->values.end()) continue;
-        cmp.seeds.push_back(seed);
-        b += v;
-        n += nv->second;
-      }
-    }
-    if (cmp.seeds.size() < base.values.size()) {
-      // A baseline seed the results lack is missing, even when other seeds compare.
-      cmp.verdict = Verdict::kMissing;
-      cmp.baseline = base.Mean();
-      cmp.failed = !options.allow_missing;
-      if (!cmp.seeds.empty()) {
-        cmp.now = n / static_cast<double>(cmp.seeds.size());
-      }
-    } else {
-      cmp.baseline = b / static_cast<double>(cmp.seeds.size());
-      cmp.now = n / static_cast<double>(cmp.seeds.size());
-      const double gain = (base.higher_is_better ? 1.0 : -1.0) * (*cmp.now - *cmp.baseline);
-      cmp.verdict = gain < -cmp.tolerance  ? Verdict::kWorse
-                    : gain > cmp.tolerance ? Verdict::kBetter
-                                           : Verdict::kOk;
-      cmp.failed = cmp.verdict == Verdict::kWorse;
-    }
     report.failures += cmp.failed;
     report.cells.push_back(cmp);
   }
-  for (const BaselineCell& c : now_cells) {
-    if (seen.count(c.Key())) continue;
-    CellComparison cmp{c.Key(), c.method, c.dataset, c.scene, c.metric, {}, std::nullopt,
-                       c.Mean(), 0, Verdict::kNew, false};
-    for (const auto& [seed, v] : c.values) {
-      (void)v;
-      cmp.seeds.push_back(seed);
-    }
-    report.cells.push_back(cmp);
-  }
+  for (const BaselineCell& c : now_cells)
+    if (!seen.count(c.Key())) report.cells.push_back(NewCell(c));
 
   std::vector<std::string> requirements = baseline.requirements;
   for (const std::string& r : options.requirements)
     if (std::find(requirements.begin(), requirements.end(), r) == requirements.end())
       requirements.push_back(r);
-  for (const std::string& text : requirements) {
-    const Requirement req = ParseRequirement(text);
-    std::set<std::string> datasets;
-    for (const BaselineCell& c : now_cells)
-      if (c.scene.empty() && c.metric == req.metric && c.method == req.better &&
-          (req.dataset.empty() || c.dataset == req.dataset))
-        datasets.insert(c.dataset);
-    bool any = false;
-    for (const std::string& dataset : datasets) {
-      RequirementCheck check{text, dataset, std::nullopt, std::nullopt, false, ""};
-      auto key = [&](const std::string& method) {
-        BaselineCell cell;
-        cell.method = method;
-        cell.dataset = dataset;
-        cell.metric = req.metric;
-        return cell.Key();
-      };
-      auto a = now_by_key.find(key(req.better));
-      auto b = now_by_key.find(key(req.worse));
-      if (b == now_by_key.end()) continue;  // B not run on this dataset: nothing to compare
-      any = true;
-      check.better_value = a->second->Mean();
-      check.worse_value = b->second->Mean();
-      const double gain = (a->second->higher_is_better ? 1.0 : -1.0) *
-                          (*check.better_value - *check.worse_value);
-      check.passed = gain > req.margin;
-      check.message = fmt::format("{} {} {} {} {} (by {:+.6g}, needs > {:g})", req.better,
-                                  FormatValue(check.better_value),
-                                  check.passed ? "beats" : "does NOT beat", req.worse,
-                                  FormatValue(check.worse_value), gain, req.margin);
-      report.failures += !check.passed;
-      report.requirements.push_back(check);
-    }
-    if (!any) {
-      // A must-beat guard that cannot be evaluated must not pass silently.
-      RequirementCheck check{text, req.dataset, std::nullopt, std::nullopt, false,
-                             "no dataset has both " + req.better + " and " + req.worse + " with " +
-                                 req.metric};
-      report.failures += 1;
-      report.requirements.push_back(check);
-    }
-  }
+  for (const std::string& text : requirements)
+    CheckRequirement(text, now_cells, now_by_key, &report);
   return report;
 }
 
 const char* VerdictName(Verdict verdict) {
-  switch (verdict) {
-    case Verdict::kOk: return "ok";
-    case Verdict::kBetter: return "better";
-    case Verdict::kWorse: return "WORSE";
-    case Verdict::kMissing: return "missing";
-    case Verdict::kNew: return "new";
-  }
-  return "?";
+  return EnumName(verdict);
 }
 
 std::string RegressReport::Text() const {

@@ -9,7 +9,7 @@
 // stores every seed's value, so a result store with extra seeds still compares like for like.
 //
 // Baseline file (JSON, written by WriteBaseline):
-//   {"format": "wsnerf-regress-baseline", "version": 1, "source": "<runs folder>",
+//   {"format": "wsnerf-regress-baseline", "version": 1, "source": {what produced it},
 //    "tolerances": {"psnr": 0.2, "scene.psnr": 0.3, ...},   // used unless --tol overrides
 //    "requirements": ["sharp-oracle>nerf:psnr@motion", ...],
 //    "cells": [{"method", "dataset", "scene" ("" = table cell), "metric",
@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/json_config.h"
 #include "reports/result_store.h"
 
@@ -59,7 +60,10 @@ struct BaselineCell {
 std::vector<BaselineCell> BuildCells(const std::vector<RunRecord>& records);
 
 struct Baseline {
-  std::string source;
+  // What produced it: {"results": the folder as given, "command": the command line that made
+  // those runs (--produced-by), "runs_git_commits": the commits the runs' results.json record,
+  // "written_by": {"version", "git_commit"} of the writing wsnerf}; a string in older files.
+  Json source;
   Tolerances tolerances;
   std::vector<std::string> requirements;
   std::vector<BaselineCell> cells;
@@ -84,6 +88,9 @@ enum class Verdict {
   kMissing,  // "missing": in the baseline, not in the results, or a baseline seed lacking
   kNew,      // "new": in the results only
 };
+WSNERF_ENUM_NAMES(Verdict, {
+    {Verdict::kOk, "ok"}, {Verdict::kBetter, "better"}, {Verdict::kWorse, "WORSE"},
+    {Verdict::kMissing, "missing"}, {Verdict::kNew, "new"}})
 const char* VerdictName(Verdict verdict);  // as printed and written: "ok", "better", "WORSE", ...
 
 struct CellComparison {

@@ -35,15 +35,11 @@ TEST(RegressE2eTest, TinyMatrixMatchesTheCommittedBaseline) {
   const std::string src = WSNERF_SOURCE_DIR;
   const std::string baseline = src + "/configs/baselines/tiny.json";
   const std::string dir = testing::MakeTempDir("regress_e2e");
-  // Only the test scenes the tiny matrix trains on (identical to those of a full generate).
-  for (const char* split : {"motion", "real"}) {
-    const auto r = Wsnerf(std::string("generate --preset tiny --split ") + split +
-                          " --train-scenes 0 --no-preview --quiet --out " + dir + "/data");
-    ASSERT_EQ(r.exit_code, 0) << r.output;
-  }
-  // Two threads per job as on the 2-core CI machine (measured: results do not depend on it).
-  auto r = Wsnerf("bench " + src + "/configs/matrices/tiny.json --data-root " + dir +
-                  "/data --runs " + dir + "/runs --threads-per-job 2");
+  // As `wsnerf quick` runs a matrix: the tiny data (its training scenes too: ws-nerf's 2D
+  // executors train on them), `train-deblur` at the tiny preset, then the tiny matrix with the
+  // executors handed to ws-nerf, two threads per job as on the 2-core CI machine (results do not
+  // depend on the thread count, measured).
+  auto r = Wsnerf("quick --preset tiny --matrix " + src + "/configs/matrices/tiny.json --out " + dir);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string runs = dir + "/runs/tiny";
   r = Wsnerf("regress --baseline " + baseline + " --results " + runs +

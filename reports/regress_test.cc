@@ -34,7 +34,7 @@ std::vector<RunRecord> Store(double nerf_psnr_shift = 0, double oracle_lpips_shi
 
 Baseline BaselineOf(const std::vector<RunRecord>& records, const std::string& tol = "psnr=0.2,lpips=0.01") {
   Baseline b;
-  b.source = "mem";
+  b.source = {{"results", "mem"}, {"command", "wsnerf bench m.json"}};
   b.tolerances = ParseTolerances(tol);
   b.cells = BuildCells(records);
   return b;

@@ -1,10 +1,6 @@
 #include "reports/runner.h"
 
-#include <fcntl.h>
-#include <signal.h>
-#include <sys/prctl.h>
 #include <sys/wait.h>
-#include <unistd.h>
 
 #include <cerrno>
 #include <chrono>
@@ -18,6 +14,7 @@
 
 #include "core/atomic_file.h"
 #include "core/external_method.h"
+#include "core/process.h"
 #include "core/progress.h"
 #include "core/weights.h"
 #include "datasets/colmap_scene.h"
@@ -142,49 +139,17 @@ std::vector<std::string> JobArguments(const MatrixSpec& spec, const Job& job,
   return TrainArguments(spec, job, options, threads);
 }
 
-// Starts `args` with stdout and stderr appended to log_path; returns the child's pid. The child
-// gets SIGTERM when the runner dies (PR_SET_PDEATHSIG): a runner killed alone (`kill PID`, the
-// OOM killer) leaves no job training on unseen, which its rerun would start a second time in
-// the same run directory. posix_spawn cannot set that: fork + exec, an exec error comes back
-// through a close-on-exec pipe.
+// Starts `args` with stdout and stderr appended to log_path, stdin closed; returns the child's
+// pid. The child gets SIGKILL when the runner dies (core/process.h): a runner killed alone
+// (`kill PID`, the OOM killer) leaves no job training on unseen, which its rerun would start a
+// second time in the same run directory.
 pid_t Spawn(const std::vector<std::string>& args, const std::string& log_path) {
-  std::vector<char*> argv;
-  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  int report[2];
-  WSNERF_USER_CHECK(pipe2(report, O_CLOEXEC) == 0, "cannot start ", args[0], ": ", std::strerror(errno));
-  const pid_t parent = getpid();
-  const pid_t pid = fork();
-  if (pid == 0) {  // async-signal-safe calls only until exec
-    int error = 0;
-    const int fd = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-    if (prctl(PR_SET_PDEATHSIG, SIGTERM) != 0 || getppid() != parent) _exit(127);
-    if (fd < 0 || dup2(fd, 1) < 0 || dup2(fd, 2) < 0) {
-      error = errno;
-    } else {
-      if (fd > 2) close(fd);
-      close(0);
-      execv(argv[0], argv.data());
-      error = errno;
-    }
-    (void)!write(report[1], &error, sizeof(error));
-    _exit(127);
-  }
-  const int fork_error = errno;
-  close(report[1]);
-  int error = 0;
-  ssize_t n = 0;
-  if (pid > 0) {
-    do n = read(report[0], &error, sizeof(error));
-    while (n < 0 && errno == EINTR);
-  }
-  close(report[0]);
-  WSNERF_USER_CHECK(pid > 0, "cannot start ", args[0], ": ", std::strerror(fork_error));
-  if (n == static_cast<ssize_t>(sizeof(error))) {
-    waitpid(pid, nullptr, 0);
-    throw UserError("cannot start " + args[0] + ": " + std::strerror(error));
-  }
-  return pid;
+  LaunchOptions options;
+  options.argv = args;
+  options.stdin_from = StdinFrom::kClosed;
+  options.output_to = OutputTo::kAppendToLog;
+  options.log_path = log_path;
+  return Launch(options).pid;
 }
 
 std::string SelfExecutable() {
@@ -307,16 +272,191 @@ void PreparePoses(const MatrixSpec& spec, const RunnerOptions& options, std::vec
   }
 }
 
+// What RunMatrix found before running anything.
+struct MatrixPlan {
+  std::vector<JobStatus> statuses;              // one per job, in ResolveJobs order
+  std::deque<size_t> todo;                      // the jobs to run now
+  std::vector<MatrixProgress::JobInfo> to_run;  // in todo's order
+  size_t pose_failed = 0;
+  size_t colmap_planned = 0;
+};
+
+// Each job's state before the run; failed.json written or cleared for the jobs this process owns
+// (all of them, or --only-job's).
+MatrixPlan PlanJobs(const MatrixSpec& spec, const RunnerOptions& options,
+                    const std::vector<Job>& jobs, const std::vector<std::string>& pose_errors,
+                    const std::vector<bool>& colmap_first) {
+  MatrixPlan plan;
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    JobStatus status{jobs[i], JobState::kPlanned, "", 0};
+    const bool mine = options.only_job < 0 || options.only_job == static_cast<int>(i);
+    int64_t total = 0;
+    if (!pose_errors[i].empty()) {
+      status.state = JobState::kFailed;
+      status.message = pose_errors[i];
+      ++plan.pose_failed;
+      if (!options.dry_run && mine)
+        WriteFailedRun(jobs[i].run_dir, FailureOf(jobs[i], "colmap", pose_errors[i]));
+    } else if (colmap_first[i]) {
+      status.message = "colmap first";
+      if (mine) ++plan.colmap_planned;
+    } else if (JobIsDone(spec, jobs[i], options, &total)) {
+      status.state = JobState::kDone;
+      if (!options.dry_run && mine) ClearFailedRun(jobs[i].run_dir);
+    } else if (mine) {
+      if (!options.dry_run) ClearFailedRun(jobs[i].run_dir);
+      plan.todo.push_back(i);
+      plan.to_run.push_back(
+          {jobs[i].method, jobs[i].dataset, jobs[i].scene, jobs[i].seed, total, jobs[i].run_dir});
+    }
+    plan.statuses.push_back(status);
+  }
+  return plan;
+}
+
+void PrintPlan(const MatrixSpec& spec, const RunnerOptions& options, const std::vector<Job>& jobs,
+               const MatrixPlan& plan) {
+  const auto done = std::count_if(plan.statuses.begin(), plan.statuses.end(),
+                                  [](const JobStatus& s) { return s.state == JobState::kDone; });
+  std::printf(
+      "matrix %s: %zu jobs, %zu done, %zu to run%s\n", spec.name.c_str(), jobs.size(),
+      static_cast<size_t>(done), plan.todo.size() + plan.colmap_planned,
+      plan.pose_failed > 0 ? fmt::format(", {} failed (colmap)", plan.pose_failed).c_str() : "");
+  if (!options.dry_run) return;
+  for (const JobStatus& s : plan.statuses)
+    std::printf("  %-8s %s%s%s\n", JobStateName(s.state), s.job.run_dir.c_str(),
+                s.message.empty() ? "" : ": ", s.message.c_str());
+}
+
+// The local pool: plan->todo's jobs as child processes, at most options.jobs at once, each
+// writing to its runner_log.txt; what the user sees while one trains is MatrixProgress's line,
+// read from the jobs' telemetry.jsonl. The outcomes go into plan->statuses.
+class LocalPool {
+ public:
+  LocalPool(const MatrixSpec& spec, const RunnerOptions& options, const std::vector<Job>& jobs,
+            MatrixPlan* plan)
+      : spec_(spec),
+        options_(options),
+        jobs_(jobs),
+        plan_(*plan),
+        threads_(ThreadsPerJob(options)),
+        start_(Clock::now()),
+        progress_(plan->to_run, options.jobs),
+        line_(stdout, options.progress_interval_s) {}
+
+  void Run() {
+    while (!plan_.todo.empty() || !running_.empty()) {
+      while (!plan_.todo.empty() && static_cast<int>(running_.size()) < options_.jobs) StartNext();
+      int status = 0;
+      const pid_t pid = waitpid(-1, &status, WNOHANG);
+      if (pid < 0 && errno == EINTR) continue;
+      if (pid < 0) break;
+      if (pid == 0) {  // all still running
+        const double now = Now();
+        if (now - last_poll_ >= 1.0) {
+          progress_.Poll(now);
+          line_.Show(progress_.Line(now));
+          last_poll_ = now;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
+        continue;
+      }
+      auto it = running_.find(pid);
+      if (it == running_.end()) continue;
+      const Running finished = it->second;
+      running_.erase(it);
+      Finish(finished, status);
+    }
+    line_.Clear();
+    PrintSummary();
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  struct Running {
+    size_t job;  // index into jobs / statuses
+    size_t k;    // index into to_run (the progress line's numbering)
+    Clock::time_point start;
+  };
+
+  static int ThreadsPerJob(const RunnerOptions& options) {
+    const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    return options.threads_per_job > 0 ? options.threads_per_job
+                                       : std::max(1, cores / options.jobs);
+  }
+  double Now() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+  std::string LogOf(size_t i) const {
+    return (fs::path(jobs_[i].run_dir) / "runner_log.txt").string();
+  }
+
+  void StartNext() {
+    const size_t i = plan_.todo.front();
+    plan_.todo.pop_front();
+    CreateDirectories(jobs_[i].run_dir);
+    line_.Clear();
+    std::printf("start  %s\n", jobs_[i].run_dir.c_str());
+    std::fflush(stdout);
+    const size_t k = next_k_++;
+    progress_.Start(k, Now());
+    running_[Spawn(JobArguments(spec_, jobs_[i], options_, threads_), LogOf(i))] = {i, k,
+                                                                                    Clock::now()};
+  }
+
+  void Finish(const Running& finished, int status) {
+    const size_t i = finished.job;
+    JobStatus& s = plan_.statuses[i];
+    s.seconds = std::chrono::duration<double>(Clock::now() - finished.start).count();
+    const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+    s.state = ok ? JobState::kRan : JobState::kFailed;
+    if (!ok) {
+      const std::string log = LogOf(i);
+      s.message = WIFEXITED(status) ? fmt::format("exit code {}", WEXITSTATUS(status))
+                                    : "killed by a signal";
+      s.message += "; see " + log;
+      const std::string last = LastLogLine(log);
+      WriteFailedRun(
+          jobs_[i].run_dir,
+          FailureOf(jobs_[i], "train", last.empty() ? s.message : last + " (" + s.message + ")"));
+    }
+    const double now = Now();
+    progress_.Poll(now);
+    progress_.Finish(finished.k, now, ok);
+    line_.Clear();
+    std::printf("%-6s %s (%s)%s%s\n", ok ? "done" : "FAILED", jobs_[i].run_dir.c_str(),
+                FormatDuration(s.seconds).c_str(), ok ? "" : ": ", s.message.c_str());
+    std::fflush(stdout);
+    // The matrix's ETA after every job (a log gets it too), while work remains.
+    if (!plan_.todo.empty() || !running_.empty()) line_.Show(progress_.Line(now), /*force=*/true);
+  }
+
+  void PrintSummary() {
+    if (plan_.to_run.empty()) return;
+    const auto failed =
+        std::count_if(plan_.statuses.begin(), plan_.statuses.end(),
+                      [](const JobStatus& s) { return s.state == JobState::kFailed; });
+    std::printf("matrix %s: ran %zu jobs in %s%s\n", spec_.name.c_str(), progress_.finished(),
+                FormatDuration(Now()).c_str(),
+                failed > 0 ? fmt::format(" ({} failed)", failed).c_str() : "");
+    std::fflush(stdout);
+  }
+
+  const MatrixSpec& spec_;
+  const RunnerOptions& options_;
+  const std::vector<Job>& jobs_;
+  MatrixPlan& plan_;
+  const int threads_;
+  const Clock::time_point start_;
+  std::map<pid_t, Running> running_;
+  MatrixProgress progress_;
+  StatusLine line_;
+  size_t next_k_ = 0;
+  double last_poll_ = -1;
+};
+
 }  // namespace
 
 const char* JobStateName(JobState state) {
-  switch (state) {
-    case JobState::kPlanned: return "planned";
-    case JobState::kDone: return "done";
-    case JobState::kRan: return "ran";
-    case JobState::kFailed: return "failed";
-  }
-  return "?";
+  return EnumName(state);
 }
 
 void RunnerOptions::Check() const {
@@ -342,127 +482,11 @@ std::vector<JobStatus> RunMatrix(const MatrixSpec& spec, const RunnerOptions& op
   std::vector<std::string> pose_errors;
   std::vector<bool> colmap_first;
   PreparePoses(spec, options, &jobs, &pose_errors, &colmap_first);
-  std::vector<JobStatus> statuses;
-  std::deque<size_t> todo;
-  std::vector<MatrixProgress::JobInfo> to_run;  // in todo's order
-  size_t pose_failed = 0, colmap_planned = 0;
-  for (size_t i = 0; i < jobs.size(); ++i) {
-    JobStatus status{jobs[i], JobState::kPlanned, "", 0};
-    const bool mine = options.only_job < 0 || options.only_job == static_cast<int>(i);
-    int64_t total = 0;
-    if (!pose_errors[i].empty()) {
-      status.state = JobState::kFailed;
-      status.message = pose_errors[i];
-      ++pose_failed;
-      if (!options.dry_run && mine) WriteFailedRun(jobs[i].run_dir, FailureOf(jobs[i], "colmap", pose_errors[i]));
-    } else if (colmap_first[i]) {
-      status.message = "colmap first";
-      if (mine) ++colmap_planned;
-    } else if (JobIsDone(spec, jobs[i], options, &total)) {
-      status.state = JobState::kDone;
-      if (!options.dry_run && mine) ClearFailedRun(jobs[i].run_dir);
-    } else if (mine) {
-      if (!options.dry_run) ClearFailedRun(jobs[i].run_dir);
-      todo.push_back(i);
-      to_run.push_back({jobs[i].method, jobs[i].dataset, jobs[i].scene, jobs[i].seed, total,
-                        jobs[i].run_dir});
-    }
-    statuses.push_back(status);
-  }
-  std::printf("matrix %s: %zu jobs, %zu done, %zu to run%s\n", spec.name.c_str(), jobs.size(),
-              static_cast<size_t>(std::count_if(statuses.begin(), statuses.end(),
-                                                [](const JobStatus& s) { return s.state == JobState::kDone; })),
-              todo.size() + colmap_planned,
-              pose_failed > 0 ? fmt::format(", {} failed (colmap)", pose_failed).c_str() : "");
-  if (options.dry_run) {
-    for (const JobStatus& s : statuses)
-      std::printf("  %-8s %s%s%s\n", JobStateName(s.state), s.job.run_dir.c_str(),
-                  s.message.empty() ? "" : ": ", s.message.c_str());
-    return statuses;
-  }
-  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const int threads = options.threads_per_job > 0 ? options.threads_per_job
-                                                  : std::max(1, cores / options.jobs);
-  // The jobs are child processes writing to their runner_log.txt; what the user sees while one
-  // trains is MatrixProgress's line, read from the jobs' telemetry.jsonl.
-  using Clock = std::chrono::steady_clock;
-  const Clock::time_point matrix_start = Clock::now();
-  auto now_s = [&] { return std::chrono::duration<double>(Clock::now() - matrix_start).count(); };
-  struct Running {
-    size_t job;  // index into jobs / statuses
-    size_t k;    // index into to_run (the progress line's numbering)
-    Clock::time_point start;
-  };
-  std::map<pid_t, Running> running;
-  MatrixProgress progress(to_run, options.jobs);
-  StatusLine line(stdout, options.progress_interval_s);
-  size_t next_k = 0;
-  double last_poll = -1;
-  while (!todo.empty() || !running.empty()) {
-    while (!todo.empty() && static_cast<int>(running.size()) < options.jobs) {
-      const size_t i = todo.front();
-      todo.pop_front();
-      CreateDirectories(jobs[i].run_dir);
-      const std::string log = (fs::path(jobs[i].run_dir) / "runner_log.txt").string();
-      line.Clear();
-      std::printf("start  %s\n", jobs[i].run_dir.c_str());
-      std::fflush(stdout);
-      const size_t k = next_k++;
-      progress.Start(k, now_s());
-      running[Spawn(JobArguments(spec, jobs[i], options, threads), log)] = {i, k, Clock::now()};
-    }
-    int status = 0;
-    const pid_t pid = waitpid(-1, &status, WNOHANG);
-    if (pid < 0 && errno == EINTR) continue;
-    if (pid < 0) break;
-    if (pid == 0) {  // all still running
-      const double now = now_s();
-      if (now - last_poll >= 1.0) {
-        progress.Poll(now);
-        line.Show(progress.Line(now));
-        last_poll = now;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(200));
-      continue;
-    }
-    auto it = running.find(pid);
-    if (it == running.end()) continue;
-    const size_t i = it->second.job;
-    const size_t k = it->second.k;
-    JobStatus& s = statuses[i];
-    s.seconds = std::chrono::duration<double>(Clock::now() - it->second.start).count();
-    running.erase(it);
-    const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
-    s.state = ok ? JobState::kRan : JobState::kFailed;
-    if (!ok) {
-      const std::string log = (fs::path(jobs[i].run_dir) / "runner_log.txt").string();
-      s.message = WIFEXITED(status) ? fmt::format("exit code {}", WEXITSTATUS(status))
-                                    : "killed by a signal";
-      s.message += "; see " + log;
-      const std::string last = LastLogLine(log);
-      WriteFailedRun(jobs[i].run_dir,
-                     FailureOf(jobs[i], "train", last.empty() ? s.message : last + " (" + s.message + ")"));
-    }
-    const double now = now_s();
-    progress.Poll(now);
-    progress.Finish(k, now, ok);
-    line.Clear();
-    std::printf("%-6s %s (%s)%s%s\n", ok ? "done" : "FAILED", jobs[i].run_dir.c_str(),
-                FormatDuration(s.seconds).c_str(), ok ? "" : ": ", s.message.c_str());
-    std::fflush(stdout);
-    // The matrix's ETA after every job (a log gets it too), while work remains.
-    if (!todo.empty() || !running.empty()) line.Show(progress.Line(now), /*force=*/true);
-  }
-  line.Clear();
-  if (!to_run.empty()) {
-    const auto failed = std::count_if(statuses.begin(), statuses.end(),
-                                      [](const JobStatus& s) { return s.state == JobState::kFailed; });
-    std::printf("matrix %s: ran %zu jobs in %s%s\n", spec.name.c_str(), progress.finished(),
-                FormatDuration(now_s()).c_str(),
-                failed > 0 ? fmt::format(" ({} failed)", failed).c_str() : "");
-    std::fflush(stdout);
-  }
-  return statuses;
+  MatrixPlan plan = PlanJobs(spec, options, jobs, pose_errors, colmap_first);
+  PrintPlan(spec, options, jobs, plan);
+  if (options.dry_run) return plan.statuses;
+  LocalPool(spec, options, jobs, &plan).Run();
+  return plan.statuses;
 }
 
 std::string WriteSlurmScripts(const MatrixSpec& spec, const std::string& matrix_path,

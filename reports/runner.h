@@ -28,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "reports/matrix.h"
 
 namespace wsnerf {
@@ -52,6 +53,9 @@ enum class JobState {
   kRan,      // ran now and finished
   kFailed,   // its process or its scene's preparation failed (failed.json)
 };
+WSNERF_ENUM_NAMES(JobState, {
+    {JobState::kPlanned, "planned"}, {JobState::kDone, "done"}, {JobState::kRan, "ran"},
+    {JobState::kFailed, "failed"}})
 const char* JobStateName(JobState state);  // "planned", "done", "ran", "failed"
 
 struct JobStatus {

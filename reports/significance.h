@@ -8,7 +8,7 @@
 // whose |mean| reaches the observed one. Exact (every one of the 2^n patterns) for n <= 16
 // pairs, else `draws` random patterns from a fixed seed (deterministic tables). It assumes no
 // distribution, which suits the 3-10 pairs a benchmark has; its smallest p-value is 2 / 2^n,
-// so fewer than 5 pairs can never reach 5%.
+// so fewer than 6 pairs can never reach 5% (5 pairs: 2/32 = 0.0625).
 
 #include <cstdint>
 #include <vector>

@@ -27,7 +27,7 @@ std::string FormatCell(const Cell& cell, const std::string& metric) {
   if (cell.absent) return "absent";
   if (cell.Empty()) return cell.failed > 0 ? "failed" : "-";
   const int d = Decimals(metric);
-  const std::string mark = cell.NotSignificant() ? kDagger : "";
+  const std::string mark = (cell.NotSignificant() ? kDagger : "") + NotRealMark(cell);
   const std::string failed = cell.failed > 0 ? fmt::format(" ({} failed)", cell.failed) : "";
   if (cell.seeds < 2) return fmt::format("{:.{}f}{}{}", cell.mean, d, mark, failed);
   return fmt::format("{:.{}f} ± {:.{}f} (n={}){}{}", cell.mean, d, cell.std, d, cell.seeds, mark,
@@ -132,8 +132,48 @@ std::string SignificanceNote(const Table& table) {
       "{} = not significantly different from {} at 5%: two-sided paired sign-flip permutation "
       "test of the mean difference over the (scene, seed) pairs both ran (exact over all 2^n "
       "sign patterns up to 16 pairs, else 100,000 patterns from a fixed seed); with fewer than "
-      "5 pairs no difference can reach 5%.",
+      "6 pairs no difference can reach 5%.",
       kDagger, against);
+}
+
+std::set<std::string> NotRealWeights(const Json& results, const std::string& metric) {
+  static const std::map<std::string, std::string> kNames = {
+      {"dinov2", "DINOv2"}, {"lpips_alex", "LPIPS (alex)"}, {"lpips_vgg", "LPIPS (vgg)"},
+      {"niqe", "NIQE"}, {"arniqa", "ARNIQA"}, {"executors", "executors"}};
+  std::set<std::string> out;
+  const Json weights = results.value("weights", Json::object());
+  if (!weights.is_object()) return out;
+  std::set<std::string> metrics;
+  for (const Json& m : results.value("metrics", Json::array()))
+    if (m.is_string()) metrics.insert(m.get<std::string>());
+  for (auto it = weights.begin(); it != weights.end(); ++it) {
+    if (it.key() != metric && metrics.count(it.key())) continue;  // another metric's weights
+    const Json& v = it.value();
+    std::string state;
+    if (v == "absent" || v == "random-init") state = v.get<std::string>();
+    if (v.is_object() && v.value("random-init", false)) state = "random-init";
+    if (state.empty()) continue;
+    const auto name = kNames.find(it.key());
+    out.insert((name == kNames.end() ? it.key() : name->second) + " " + state);
+  }
+  return out;
+}
+
+std::string NotRealMark(const Cell& cell) { return cell.not_real.empty() ? "" : kNotRealMark; }
+
+std::string NotRealNote(const Table& table) {
+  std::string rows;
+  for (size_t r = 0; r < table.rows.size(); ++r) {
+    std::set<std::string> reasons;
+    for (const Cell& cell : table.cells[r]) reasons.insert(cell.not_real.begin(), cell.not_real.end());
+    if (reasons.empty()) continue;
+    rows += fmt::format("{}{}: {}", rows.empty() ? "" : "; ", table.rows[r], fmt::join(reasons, ", "));
+  }
+  if (rows.empty()) return "";
+  return fmt::format(
+      "{} = computed with weights that were not real (random-init: the architecture ran with a "
+      "fixed random initialisation, no trained weights were found; absent: no file): {}.",
+      kNotRealMark, rows);
 }
 
 std::vector<std::string> PaperRowOrder(const Json& rows, const std::string& paper_key) {
@@ -221,6 +261,7 @@ Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records,
       // seed -> scene -> value
       std::map<uint64_t, std::map<std::string, double>> by_seed;
       bool absent = false;
+      std::set<std::string> not_real;
       for (const RunRecord& rec : records) {
         if (rec.method != table.rows[r] || DatasetGroup(rec.dataset) != group) continue;
         if (!rec.mean.contains(metric)) continue;
@@ -229,8 +270,10 @@ Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records,
           continue;
         }
         by_seed[rec.seed][rec.dataset + "/" + rec.scene] = rec.mean[metric].get<double>();
+        not_real.merge(NotRealWeights(rec.results, metric));
       }
       Cell& cell = table.cells[r][c];
+      cell.not_real = std::move(not_real);
       for (const auto& [seed, scenes] : by_seed)
         for (const auto& [scene, v] : scenes)
           cell.samples[scene + "#" + std::to_string(seed)] = v;
@@ -307,6 +350,7 @@ std::string RenderMarkdown(const Table& table, const std::optional<Json>& paper)
                     seeds.empty() ? "-" : fmt::format("{}", fmt::join(seeds, ", ")),
                     scenes.empty() ? "-" : fmt::format("{}", fmt::join(scenes, ", ")));
   if (const std::string note = SignificanceNote(table); !note.empty()) md += "\n" + note + "\n";
+  if (const std::string note = NotRealNote(table); !note.empty()) md += "\n" + note + "\n";
   if (const std::string failed = RenderFailuresMarkdown(table.failures); !failed.empty())
     md += "\n" + failed;
   if (paper && paper->contains(table.spec.paper_key)) {
@@ -367,6 +411,7 @@ std::string RenderLatex(const Table& table) {
       if (cell.seeds > 1)
         text += fmt::format("$\\pm${:.{}f}\\,({})", cell.std, Decimals(metric), cell.seeds);
       if (cell.NotSignificant()) text += "$^\\dagger$";
+      if (!cell.not_real.empty()) text += "$^\\ddagger$";
       if (best[c] == static_cast<int>(r) && table.rows.size() > 1) text = "\\textbf{" + text + "}";
       tex += " & " + text;
     }
@@ -375,6 +420,9 @@ std::string RenderLatex(const Table& table) {
   tex += "\\bottomrule\n\\end{tabular}\n";
   if (const std::string note = SignificanceNote(table); !note.empty())
     tex += "% " + std::string(note).replace(0, std::string(kDagger).size(), "$^\\dagger$") + "\n";
+  if (const std::string note = NotRealNote(table); !note.empty())
+    tex += "% " + std::string(note).replace(0, std::string(kNotRealMark).size(), "$^\\ddagger$") +
+           "\n";
   return tex;
 }
 
@@ -382,7 +430,7 @@ std::string RenderCsv(const Table& table) {
   // The last four columns: the paired test against the column's reference row.
   std::string csv =
       "method,group,metric,mean,std,seeds,scenes,state,reference,pairs,p_value,not_significant,"
-      "failed\n";
+      "failed,not_real\n";
   const std::vector<std::string> flat = FlatMetrics(table.spec);
   for (size_t r = 0; r < table.rows.size(); ++r) {
     for (size_t c = 0; c < flat.size(); ++c) {
@@ -392,12 +440,13 @@ std::string RenderCsv(const Table& table) {
       const std::string state = cell.absent  ? "absent"
                                 : cell.Empty() ? (cell.failed > 0 ? "failed" : "missing")
                                                : "ok";
-      csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{}\n", table.rows[r], group, metric,
+      csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", table.rows[r], group, metric,
                          cell.Empty() || cell.absent ? "" : fmt::format("{:.6g}", cell.mean),
                          cell.Empty() || cell.absent ? "" : fmt::format("{:.6g}", cell.std),
                          cell.seeds, cell.scenes, state, cell.reference ? 1 : 0, cell.pairs,
                          cell.p_value ? fmt::format("{:.6g}", *cell.p_value) : "",
-                         cell.NotSignificant() ? 1 : 0, cell.failed);
+                         cell.NotSignificant() ? 1 : 0, cell.failed,
+                         fmt::format("{}", fmt::join(cell.not_real, "; ")));
     }
   }
   return csv;
@@ -418,7 +467,9 @@ std::string RenderPerSceneMarkdown(const std::vector<RunRecord>& records,
   std::map<std::tuple<std::string, std::string, std::string>, std::map<std::string, std::vector<double>>>
       cells;
   std::set<std::string> metrics;
+  std::map<std::tuple<std::string, std::string, std::string>, std::set<std::string>> not_real;
   for (const RunRecord& r : records) {
+    not_real[{r.dataset, r.scene, r.method}].merge(NotRealWeights(r.results, ""));
     auto& row = cells[{r.dataset, r.scene, r.method}];
     for (auto it = r.mean.begin(); it != r.mean.end(); ++it) {
       metrics.insert(it.key());
@@ -445,8 +496,9 @@ std::string RenderPerSceneMarkdown(const std::vector<RunRecord>& records,
       (void)m;
       seeds = std::max(seeds, v.size());
     }
-    md += fmt::format("| {} | {} | {} | {} |", std::get<0>(key), std::get<1>(key), std::get<2>(key),
-                      seeds);
+    const bool marked = not_real.count(key) && !not_real[key].empty();
+    md += fmt::format("| {} | {} | {}{} | {} |", std::get<0>(key), std::get<1>(key), std::get<2>(key),
+                      marked ? kNotRealMark : "", seeds);
     for (const std::string& m : metrics) {
       auto it = row.find(m);
       if (failed_rows.count(key)) {
@@ -463,6 +515,11 @@ std::string RenderPerSceneMarkdown(const std::vector<RunRecord>& records,
     }
     md += "\n";
   }
+  std::set<std::string> reasons;
+  for (const auto& [key, set] : not_real) reasons.insert(set.begin(), set.end());
+  if (!reasons.empty())
+    md += fmt::format("\n{} = the method ran with weights that were not real: {}.\n", kNotRealMark,
+                      fmt::join(reasons, ", "));
   if (const std::string failed = RenderFailuresMarkdown(failures); !failed.empty()) md += "\n" + failed;
   return md;
 }

@@ -7,6 +7,7 @@
 
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,10 @@ struct Cell {
   // (scene, seed) units of this row and group whose job failed (reports/result_store.h
   // FailedRun): not in the mean; a cell with no value and failures shows "failed".
   int failed = 0;
+  // What was not real in the runs behind the value ("DINOv2 random-init", "LPIPS (alex)
+  // absent"): weights that a method or this metric ran with at random init or without. A cell
+  // with any is marked (NotRealMark) and the table's note names them.
+  std::set<std::string> not_real;
   bool NotSignificant(double alpha = 0.05) const { return p_value && *p_value >= alpha; }
   bool Empty() const { return seeds == 0 && !absent; }
 };
@@ -70,6 +75,14 @@ std::string GroupTitle(const std::string& group);  // "motion" -> "Motion", "sb"
 std::vector<int> BestRows(const Table& table);
 // The sentence that explains the dagger; "" when no cell was tested.
 std::string SignificanceNote(const Table& table);
+// The sign on a cell computed with random-init or absent weights ("" when none), and the note
+// that explains it, row by row ("" when no cell has it).
+inline constexpr const char* kNotRealMark = "‡";
+std::string NotRealMark(const Cell& cell);
+std::string NotRealNote(const Table& table);
+// What a run's results.json says was not real for `metric`'s value: every component of its
+// "weights" record that is "random-init" or "absent", except the weights of other metrics.
+std::set<std::string> NotRealWeights(const Json& results, const std::string& metric);
 // The row of configs/paper_tables.json's table `paper_key` ("table_results" | "table_ablation")
 // that a method of ours (native, or "external:<name>") reproduces; "" for none.
 std::string PaperRowName(const std::string& method, const std::string& paper_key);

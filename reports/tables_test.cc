@@ -50,6 +50,57 @@ TEST(TablesTest, CellsAverageScenesThenTakeTheSpreadOverSeeds) {
   EXPECT_TRUE(ablation.cells[3][0].Empty());          // full ws-nerf not run
 }
 
+// A run whose results.json records random-init or absent weights, in the shapes the trainer
+// and the metric evaluator write them (core/weights.h).
+RunRecord WithWeights(RunRecord record, Json weights) {
+  record.results["metrics"] = {"psnr", "ssim_deblurnerf", "lpips_alex"};
+  record.results["weights"] = std::move(weights);
+  return ParseRunRecord(record.results, record.path);
+}
+
+TEST(TablesTest, CellsComputedWithWeightsThatWereNotRealAreMarkedInEveryFormat) {
+  const Json real_lpips = {{"file", "/m/lpips_alex.safetensors"}, {"sha256", "ab"}};
+  const std::vector<RunRecord> records = {
+      // ws-nerf with random DINOv2: every one of its cells carries the mark.
+      WithWeights(Record("ws-nerf", "motion", "a", 0, 25),
+                  {{"psnr", "none"}, {"lpips_alex", real_lpips},
+                   {"dinov2", {{"random-init", true}, {"seed", 0}}}}),
+      // nerf with absent LPIPS weights: its LPIPS cell says absent; PSNR and SSIM are real.
+      WithWeights(Record("nerf", "motion", "a", 0, 21, "absent"),
+                  {{"psnr", "none"}, {"lpips_alex", "absent"}, {"controller", "none"}}),
+      WithWeights(Record("bad-nerf", "motion", "a", 0, 23),
+                  {{"psnr", "none"}, {"lpips_alex", real_lpips}, {"controller", "none"}}),
+  };
+  const Table table = BuildTable(TableOneSpec(), records);
+  ASSERT_EQ(table.rows, (std::vector<std::string>{"ws-nerf", "nerf", "bad-nerf"}));
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_EQ(table.cells[0][c].not_real, (std::set<std::string>{"DINOv2 random-init"})) << c;
+    EXPECT_TRUE(table.cells[2][c].not_real.empty()) << c;
+  }
+  EXPECT_TRUE(table.cells[1][0].not_real.empty());  // nerf PSNR: another metric's weights
+  EXPECT_TRUE(table.cells[1][2].absent);
+  EXPECT_EQ(table.cells[1][2].not_real, (std::set<std::string>{"LPIPS (alex) absent"}));
+
+  const std::string md = RenderMarkdown(table, std::nullopt);
+  EXPECT_NE(md.find("**25.00**‡"), std::string::npos) << md;
+  EXPECT_NE(md.find("23.00 |"), std::string::npos) << md;  // bad-nerf: no mark
+  EXPECT_EQ(md.find("23.00‡"), std::string::npos) << md;
+  EXPECT_NE(md.find("‡ = computed with weights that were not real"), std::string::npos) << md;
+  EXPECT_NE(md.find("ws-nerf: DINOv2 random-init"), std::string::npos) << md;
+  const std::string tex = RenderLatex(table);
+  EXPECT_NE(tex.find("25.00$^\\ddagger$"), std::string::npos) << tex;
+  EXPECT_EQ(tex.find("23.00$^\\ddagger$"), std::string::npos) << tex;
+  const std::string csv = RenderCsv(table);
+  EXPECT_NE(csv.find(",not_real\n"), std::string::npos);
+  EXPECT_NE(csv.find("ws-nerf,motion,psnr,25,0,1,1,ok,1,0,,0,0,DINOv2 random-init\n"),
+            std::string::npos)
+      << csv;
+  EXPECT_NE(csv.find("bad-nerf,motion,psnr,23,0,1,1,ok,0,1,1,1,0,\n"), std::string::npos) << csv;
+  const std::string per_scene = RenderPerSceneMarkdown(records, {});
+  EXPECT_NE(per_scene.find("| motion | a | ws-nerf‡ |"), std::string::npos) << per_scene;
+  EXPECT_NE(per_scene.find("| motion | a | bad-nerf |"), std::string::npos) << per_scene;
+}
+
 TEST(TablesTest, DatasetGroupsAndPaperNumbers) {
   EXPECT_EQ(DatasetGroup("motion"), "motion");
   EXPECT_EQ(DatasetGroup("blurrf-sb"), "sb");

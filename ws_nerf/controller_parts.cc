@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/gaussian_window.h"
 
 namespace wsnerf {
 namespace {
@@ -209,10 +210,9 @@ at::Tensor GaussianLowpass(const at::Tensor& images, double sigma) {
                     sigma);
   const int64_t r = static_cast<int64_t>(std::ceil(3.0 * sigma));
   const int64_t n = images.size(0), c = images.size(1), h = images.size(2), w = images.size(3);
-  at::Tensor x = at::arange(-r, r + 1, at::TensorOptions().dtype(at::kDouble));
-  at::Tensor g = at::exp(-(x * x) / (2.0 * sigma * sigma));
-  g = (g / g.sum()).to(images.options());
   const int64_t taps = 2 * r + 1;
+  const at::Tensor g =
+      at::tensor(GaussianWindow1d(static_cast<int>(taps), sigma), at::kDouble).to(images.options());
   at::Tensor y = images.reshape({n * c, 1, h, w});
   // Replicate padding repeats the edge pixel however far the kernel reaches.
   y = at::conv2d(at::replication_pad2d(y, {0, 0, r, r}), g.view({1, 1, taps, 1}));

@@ -1,7 +1,7 @@
 #pragma once
 // The WS-NeRF controller's building blocks (SPEC 6; paper III-B to III-D), each a small module
 // or a pure function so that every equation is tested on its own. The Mamba memory and the gate
-// are in ws_nerf/mamba.h and ws_nerf/temporal_memory.h, DINOv2 in ws_nerf/dinov2.h, damping in
+// are in ws_nerf/mamba.h and ws_nerf/temporal_memory.h, DINOv2 in networks/dinov2.h, damping in
 // ws_nerf/damping.h; the hooks that run a control step assemble these parts.
 //
 // Layout: images are [N,C,h,w] (networks); the trainer's patches are [P,s,s,C]

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include <torch/optim/adam.h>
+
 #include <cmath>
 
 #include "core/error.h"
@@ -423,6 +425,47 @@ TEST(ControllerPartsTest, OptionChecks) {
   h.num_experts = 4;
   EXPECT_THROW(h.Check(), UserError);
   EXPECT_THROW(GaussianLowpass(at::zeros({1, 3, 4, 4}), 0.0), UserError);
+}
+
+// The online update moves the heads the way the reward says (SPEC 6): after a non-negative
+// reward C rises toward c* = min(1, C + eta) and the routing sharpens on its argmax; after a
+// negative one C falls toward kappa C and the routing moves to the conservative expert E1. Ten
+// Adam steps at the controller's rate (6e-4) on the full loss, from a random state H.
+TEST(ControllerPartsTest, PseudoTargetsMoveConfidenceAndRoutingTheWayTheRewardSays) {
+  for (const double reward : {+0.5, -0.5}) {
+    torch::manual_seed(3);
+    ControllerHeads heads;
+    const at::Tensor h = Rand({1, 128}, 11) * 2.0 - 1.0;
+    torch::optim::Adam adam(heads.parameters(), torch::optim::AdamOptions(6e-4));
+    const double c0 = heads.Confidence(h).item<double>();
+    const at::Tensor w0 = heads.Route(h).detach();
+    const int argmax = static_cast<int>(w0.argmax(1).item<int64_t>());
+    ASSERT_NE(argmax, kConservativeExpert) << "pick a seed whose argmax is not E1";
+    const double c_star = ConfidenceTarget(reward, c0, 0.05, 0.5);
+    const at::Tensor w_star = RoutingTarget(reward, w0, 0.1, kConservativeExpert);
+    const at::Tensor mask = at::full({1, 1, 4, 4}, 0.5);
+    for (int step = 0; step < 10; ++step) {
+      const at::Tensor c = heads.Confidence(h);
+      ControllerLossTerms terms = ControllerLoss(c, at::full_like(c, c_star), heads.Route(h),
+                                                 w_star, mask, mask, 0.0);
+      adam.zero_grad();
+      terms.total.backward();
+      adam.step();
+    }
+    const double c1 = heads.Confidence(h).item<double>();
+    const at::Tensor w1 = heads.Route(h).detach();
+    if (reward >= 0) {
+      EXPECT_GT(c_star, c0);
+      EXPECT_GT(c1, c0) << "a good reward raises the confidence";
+      EXPECT_GT(w1[0][argmax].item<double>(), w0[0][argmax].item<double>());
+    } else {
+      EXPECT_LT(c_star, c0);
+      EXPECT_LT(c1, c0) << "a bad reward lowers the confidence";
+      EXPECT_GT(w1[0][kConservativeExpert].item<double>(),
+                w0[0][kConservativeExpert].item<double>());
+      EXPECT_LT(w1[0][argmax].item<double>(), w0[0][argmax].item<double>());
+    }
+  }
 }
 
 }  // namespace

@@ -11,9 +11,9 @@
 #include "core/image.h"
 #include "core/image_io.h"
 #include "core/weights.h"
-#include "ws_nerf/checkpoint.h"
-#include "ws_nerf/dinov2.h"
-#include "ws_nerf/ssim_loss.h"
+#include "engine/trainer/checkpoint.h"
+#include "networks/dinov2.h"
+#include "networks/ssim_loss.h"
 
 namespace wsnerf {
 namespace {
@@ -46,22 +46,11 @@ void ReadDampingOptions(JsonObjectReader r, DampingOptions* o) {
 }  // namespace
 
 std::string WsNerfVariantName(WsNerfVariant variant) {
-  switch (variant) {
-    case WsNerfVariant::kFull: return "full";
-    case WsNerfVariant::kNoWorldState: return "no-world-state";
-    case WsNerfVariant::kNoMamba: return "no-mamba";
-    case WsNerfVariant::kNoFusion: return "no-fusion";
-  }
-  return "full";
+  return EnumName(variant);
 }
 
 WsNerfVariant ParseWsNerfVariant(const std::string& name) {
-  for (WsNerfVariant v : {WsNerfVariant::kFull, WsNerfVariant::kNoWorldState,
-                          WsNerfVariant::kNoMamba, WsNerfVariant::kNoFusion}) {
-    if (WsNerfVariantName(v) == name) return v;
-  }
-  throw UserError("unknown ws-nerf variant '" + name +
-                  "'; known: full, no-world-state, no-mamba, no-fusion");
+  return ParseEnum<WsNerfVariant>(name, "ws-nerf variant");
 }
 
 void WsNerfOptions::Check() const {

@@ -16,13 +16,14 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/json_config.h"
+#include "engine/trainer/trainer_hooks.h"
 #include "metrics/probe_quality.h"
+#include "networks/guide_targets.h"
 #include "ws_nerf/controller_parts.h"
 #include "ws_nerf/damping.h"
-#include "ws_nerf/guide_targets.h"
 #include "ws_nerf/temporal_memory.h"
-#include "ws_nerf/trainer_hooks.h"
 
 namespace torch::optim {
 class Adam;
@@ -33,6 +34,9 @@ namespace wsnerf {
 class FrozenDinov2;
 
 enum class WsNerfVariant { kFull, kNoWorldState, kNoMamba, kNoFusion };
+WSNERF_ENUM_NAMES(WsNerfVariant, {
+    {WsNerfVariant::kFull, "full"}, {WsNerfVariant::kNoWorldState, "no-world-state"},
+    {WsNerfVariant::kNoMamba, "no-mamba"}, {WsNerfVariant::kNoFusion, "no-fusion"}})
 std::string WsNerfVariantName(WsNerfVariant variant);
 WsNerfVariant ParseWsNerfVariant(const std::string& name);  // UserError listing the names
 

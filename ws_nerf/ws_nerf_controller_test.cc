@@ -10,43 +10,25 @@
 
 #include "core/error.h"
 #include "core/testing.h"
-#include "ws_nerf/field.h"
-#include "ws_nerf/telemetry.h"
-#include "ws_nerf/trainer.h"
-#include "ws_nerf/trainer_test_scene.h"
+#include "engine/field/field.h"
+#include "engine/trainer/telemetry.h"
+#include "engine/trainer/trainer.h"
+#include "engine/trainer/trainer_test_scene.h"
 
 namespace wsnerf {
 namespace {
 
 TrainerOptions SmallOptions(int iterations) {
-  TrainerOptions o;
-  o.iterations = iterations;
-  o.sampler.patch_size = 16;
-  o.sampler.num_patches = 2;
-  o.field.encoding.num_levels = 6;
-  o.field.encoding.log2_table_size = 12;
-  o.field.encoding.max_resolution = 128;
-  o.field.density_hidden_width = 32;
-  o.field.color_hidden_width = 32;
-  o.render.max_samples_per_ray = 16;
-  o.occupancy.resolution = 16;
+  TrainerOptions o = testing::SmallGuidedTrainerOptions(iterations);
   o.blur_model = true;
   o.trajectory.num_virtual_cameras = 3;
-  o.probe_every = 0;
   o.checkpoint_every = 4;
   o.log_every = 4;
-  o.progress_interval_s = 1e9;
   return o;
 }
 
 const Scene& BlurryScene() {
-  static const Scene scene = [] {
-    testing::PlaneSceneOptions options;
-    options.width = 32;
-    options.height = 24;
-    options.blur_angle = 0.05;
-    return testing::MakePlaneScene(wsnerf::testing::MakeTempDir("ctrl_scene"), options);
-  }();
+  static const Scene scene = testing::MakeSmallBlurryScene("ctrl_scene");
   return scene;
 }
 
@@ -107,16 +89,26 @@ TEST(WsNerfController, ControlStepsLogEveryScalarAndTheGuideTrains) {
   Trainer trainer(BlurryScene(), SmallOptions(8), 1, dir, hooks);
   trainer.Train();
   std::vector<int64_t> control_steps;
+  std::vector<Json> controls;
   Json last_control;
   bool guide_logged = false;
   for (const Json& r : ReadTelemetry(TelemetryPath(dir))) {
     if (r.value("event", "") == "control") {
       control_steps.push_back(r.at("step"));
+      controls.push_back(r);
       last_control = r;
     }
     guide_logged = guide_logged || r.contains("loss_guide");
   }
   EXPECT_EQ(control_steps, (std::vector<int64_t>{2, 4, 6, 8}));
+  // R_t = Q_t - Q_{t-1} on the same reward views, exactly (SPEC 6 "Reward"): a render that
+  // scores better than the last one earns a positive reward.
+  for (size_t k = 1; k < controls.size(); ++k) {
+    EXPECT_EQ(controls[k]["ctrl_reward"].get<double>(),
+              controls[k]["ctrl_quality"].get<double>() -
+                  controls[k - 1]["ctrl_quality"].get<double>())
+        << "control step " << controls[k]["step"];
+  }
   EXPECT_TRUE(guide_logged);
   for (const char* key : {"ctrl_reward", "ctrl_reward_ema", "ctrl_reward_var", "ctrl_damp",
                           "ctrl_confidence", "ctrl_offset", "ctrl_route_1", "ctrl_route_2",

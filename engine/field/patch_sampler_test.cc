@@ -1,0 +1,96 @@
+#include "engine/field/patch_sampler.h"
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+
+namespace wsnerf {
+namespace {
+
+std::vector<at::Tensor> Images() {
+  // Pixel value encodes (slot, x, y) so that targets can be checked against coordinates.
+  std::vector<at::Tensor> images;
+  for (int slot = 0; slot < 3; ++slot) {
+    at::Tensor image = at::empty({20, 30, 3}, at::kFloat);
+    for (int y = 0; y < 20; ++y)
+      for (int x = 0; x < 30; ++x) {
+        image[y][x][0] = slot;
+        image[y][x][1] = x;
+        image[y][x][2] = y;
+      }
+    images.push_back(image);
+  }
+  return images;
+}
+
+TEST(PatchSampler, ShapesAndTargetsMatchPixels) {
+  PatchSamplerOptions options;
+  options.patch_size = 4;
+  options.num_patches = 5;
+  PatchSampler sampler(options, Images(), 7);
+  PatchBatch batch = sampler.Sample();
+  EXPECT_EQ(batch.NumPatches(), 5);
+  EXPECT_EQ(batch.NumRays(), 80);
+  ASSERT_EQ(batch.pixels.sizes(), (at::IntArrayRef{80, 2}));
+  ASSERT_EQ(batch.targets.sizes(), (at::IntArrayRef{5, 4, 4, 3}));
+  for (int p = 0; p < 5; ++p) {
+    EXPECT_GE(batch.x0[p], 0);
+    EXPECT_LE(batch.x0[p], 26);
+    EXPECT_LE(batch.y0[p], 16);
+    for (int i = 0; i < 16; ++i) {
+      const float u = batch.pixels[p * 16 + i][0].item<float>();
+      const float v = batch.pixels[p * 16 + i][1].item<float>();
+      const int dy = i / 4, dx = i % 4;
+      EXPECT_FLOAT_EQ(u, batch.x0[p] + dx + 0.5f);
+      EXPECT_FLOAT_EQ(v, batch.y0[p] + dy + 0.5f);
+      EXPECT_FLOAT_EQ(batch.targets[p][dy][dx][0].item<float>(), batch.slots[p]);
+      EXPECT_FLOAT_EQ(batch.targets[p][dy][dx][1].item<float>(), u - 0.5f);
+      EXPECT_FLOAT_EQ(batch.targets[p][dy][dx][2].item<float>(), v - 0.5f);
+    }
+  }
+}
+
+TEST(PatchSampler, SeededAndResumable) {
+  PatchSamplerOptions options;
+  options.patch_size = 3;
+  options.num_patches = 8;
+  PatchSampler a(options, Images(), 1), b(options, Images(), 1), c(options, Images(), 2);
+  PatchBatch ba = a.Sample(), bb = b.Sample(), bc = c.Sample();
+  EXPECT_TRUE(at::equal(ba.pixels, bb.pixels));
+  EXPECT_EQ(ba.slots, bb.slots);
+  EXPECT_FALSE(at::equal(ba.pixels, bc.pixels) && ba.slots == bc.slots);
+  const std::string state = a.SaveState();
+  PatchBatch next = a.Sample();
+  PatchSampler d(options, Images(), 99);
+  d.LoadState(state);
+  PatchBatch resumed = d.Sample();
+  EXPECT_TRUE(at::equal(next.pixels, resumed.pixels));
+  EXPECT_EQ(next.slots, resumed.slots);
+}
+
+TEST(PatchSampler, CoversAllSlotsAndPositions) {
+  PatchSamplerOptions options;
+  options.patch_size = 16;
+  options.num_patches = 16;
+  PatchSampler sampler(options, Images(), 3);
+  std::set<int> slots, xs;
+  for (int i = 0; i < 50; ++i) {
+    PatchBatch batch = sampler.Sample();
+    slots.insert(batch.slots.begin(), batch.slots.end());
+    xs.insert(batch.x0.begin(), batch.x0.end());
+  }
+  EXPECT_EQ(slots.size(), 3u);
+  EXPECT_EQ(xs.size(), 15u);  // x0 in [0, 30 - 16]
+}
+
+TEST(PatchSampler, RejectsBadOptions) {
+  PatchSamplerOptions options;
+  options.patch_size = 21;  // larger than the 20-pixel-high images
+  EXPECT_THROW(PatchSampler(options, Images(), 1), UserError);
+  options.patch_size = 0;
+  EXPECT_THROW(options.Check(), UserError);
+  EXPECT_THROW(PatchSampler(PatchSamplerOptions{}, {}, 1), UserError);
+}
+
+}  // namespace
+}  // namespace wsnerf

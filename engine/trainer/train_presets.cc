@@ -1,0 +1,72 @@
+#include "engine/trainer/train_presets.h"
+
+#include "core/error.h"
+
+namespace wsnerf {
+
+const std::vector<std::string>& TrainPresetNames() {
+  static const std::vector<std::string> kNames = {"tiny", "quick", "paper"};
+  return kNames;
+}
+
+Json TrainPreset(const std::string& name) {
+  if (name == "tiny") {
+    return Json::parse(R"({
+      "iterations": 300,
+      "sampler": {"patch_size": 16, "num_patches": 4},
+      "field": {"encoding": {"num_levels": 8, "log2_table_size": 14, "max_resolution": 512},
+                "density_hidden_width": 32, "color_hidden_width": 32, "color_hidden_layers": 1},
+      "render": {"max_samples_per_ray": 48, "stratified": true, "random_background": true},
+      "occupancy": {"resolution": 32, "warmup_steps": 64, "update_every": 8},
+      "trajectory": {"num_virtual_cameras": 5},
+      "lr_mlp_init": 2e-3, "lr_mlp_final": 2e-4,
+      "checkpoint_every": 100, "log_every": 10, "probe_every": 100
+    })");
+  }
+  if (name == "quick") {
+    // Sized to the measured CPU trainer on 2 cores (~12-15k rays/s at 48 samples per ray): about
+    // 2 minutes for nerf and sharp-oracle and 7 for bad-nerf (5 virtual cameras) on a 192x128
+    // quick scene; see the README's status table. The trajectory rate is 10x BAD-NeRF's (which is
+    // set for 200k steps): at 5e-4 the offsets reached RMS 0.0007 of the true blur's 0.023 in 600
+    // steps and bad-nerf gained 0.04 dB over nerf; at 5e-3 -> 1e-3 +0.77 dB, at 1e-2 -> 2e-3
+    // +0.69 dB (quick motion test scene).
+    // The deformable kernel's rate (deblur-nerf) is 10x the official 5e-4 likewise; not tuned:
+    // 5e-3 -> 1e-3 gave 18.50 dB / SSIM 0.333 on the quick motion test scene 0 (nerf 19.53,
+    // bad-nerf 20.32 dB / 0.521), the probe view flat after step 300.
+    // The occupancy threshold stays 0.01 (an opacity per step of (far - near) / 48), which skips
+    // nothing here: the room scenes stay foggy within 600 steps (median cell 0.06 per step, the
+    // untrained field 0.045). Skipping the fog costs quality: threshold 0.05 gave 31-40 samples
+    // per ray at step 600 but sharp-oracle -0.16 dB on a second generated scene (float32;
+    // 22.51 vs 22.53 on scene 0); 0.1: -0.23 dB; ema_decay 0.8: -0.24 dB; density_bias -3 (a
+    // transparent start): the same fog by step 600.
+    return Json::parse(R"({
+      "iterations": 600,
+      "sampler": {"patch_size": 16, "num_patches": 8},
+      "field": {"encoding": {"num_levels": 12, "log2_table_size": 16, "max_resolution": 1024},
+                "color_hidden_layers": 1},
+      "render": {"max_samples_per_ray": 48, "stratified": true, "random_background": true},
+      "occupancy": {"resolution": 64, "warmup_steps": 64, "update_every": 16},
+      "trajectory": {"num_virtual_cameras": 5},
+      "lr_mlp_init": 1e-2, "lr_mlp_final": 3e-3, "lr_grid_final": 3e-3,
+      "lr_pose_init": 5e-3, "lr_pose_final": 1e-3,
+      "lr_kernel_init": 5e-3, "lr_kernel_final": 1e-3,
+      "checkpoint_every": 200, "log_every": 10, "probe_every": 100
+    })");
+  }
+  if (name == "paper") {
+    return Json::parse(R"({
+      "iterations": 200000,
+      "sampler": {"patch_size": 16, "num_patches": 16},
+      "field": {"encoding": {"num_levels": 16, "log2_table_size": 19, "max_resolution": 2048}},
+      "render": {"max_samples_per_ray": 128, "stratified": true, "random_background": true},
+      "occupancy": {"resolution": 128, "warmup_steps": 256, "update_every": 16},
+      "trajectory": {"num_virtual_cameras": 7},
+      "checkpoint_every": 5000, "log_every": 100, "probe_every": 5000
+    })");
+  }
+  std::string known;
+  for (const std::string& n : TrainPresetNames()) known += (known.empty() ? "" : ", ") + n;
+  throw UserError("unknown training preset '" + name + "'; known presets: " + known);
+}
+
+}  // namespace wsnerf
