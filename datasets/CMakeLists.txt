@@ -2,8 +2,9 @@
 # RSBlur realism synthesis), COLMAP pose preprocessing and Sim(3) alignment.
 wsnerf_library(wsnerf_datasets
   SOURCES
-    blur_synthesis.cc colmap_model.cc colmap_runner.cc colmap_scene.cc generator.cc procedural_scene.cc
-    ray_tracer.cc realism.cc scene_io.cc sim3_alignment.cc
+    blur_synthesis.cc colmap_model.cc colmap_runner.cc colmap_scene.cc generator.cc
+    generator_options.cc pose_files.cc procedural_scene.cc ray_tracer.cc realism.cc scene_io.cc
+    sim3_alignment.cc
   DEPS
     wsnerf_core Ceres::ceres
   PRIVATE_DEPS

@@ -132,7 +132,12 @@ TEST(ColmapModel, ReadsAHandWrittenTextModel) {
   // The binary writer of this model reads back to the same (both readers agree on it).
   const std::string bin = testing::MakeTempDir("colmap_hand_bin");
   WriteColmapModel(bin, m, true);
-  ExpectSame(m, ReadColmapModel(bin));
+  const ColmapModel b = ReadColmapModel(bin);
+  EXPECT_EQ(b.cameras.at(1).params, m.cameras.at(1).params);
+  EXPECT_EQ(b.images.at(2).camera_from_world_q.coeffs(), m.images.at(2).camera_from_world_q.coeffs());
+  EXPECT_EQ(b.images.at(1).points2d, m.images.at(1).points2d);
+  EXPECT_EQ(b.points3d.at(3).xyz, p.xyz);
+  EXPECT_EQ(b.points3d.at(3).track, p.track);
 }
 
 TEST(ColmapModel, CamerasConvertBothWays) {

@@ -15,6 +15,7 @@
 #include "datasets/generator.h"
 #include "engine/trainer/telemetry.h"
 #include "engine/trainer/trainer.h"
+#include "methods/guide_damping_testing.h"
 #include "methods/run_method.h"
 #include "networks/deblur_training.h"
 #include "networks/reward_model.h"
@@ -119,37 +120,6 @@ void CheckWhatEachAblationRemoves(const std::map<std::string, Json>& variants,
   }
 }
 
-// The guide term alpha (1 - I_damp) C_t L_guide is on (non-zero) in every step before the
-// first control step that damps, and exactly 0 from that control step on while it damps: the
-// damping acts where the telemetry says it does.
-void CheckTheGuideIsOnUntilDampingStarts(const std::vector<Json>& telemetry) {
-  const std::vector<Json> controls = ControlLines(telemetry);
-  int64_t damped_from = -1;
-  for (const Json& line : controls) {
-    if (line["ctrl_damp"] == 1.0) {
-      damped_from = line["step"];
-      break;
-    }
-  }
-  int guided = 0;
-  for (const Json& line : StepLines(telemetry, "loss_guide")) {
-    const int64_t step = line["step"];
-    // The control step at step k acts from step k + 1 (its outputs hold until the next one).
-    const bool damped = damped_from >= 0 && step > damped_from;
-    bool damped_now = false;
-    for (const Json& c : controls)
-      if (c["step"].get<int64_t>() < step) damped_now = c["ctrl_damp"] == 1.0;
-    if (!damped) {
-      EXPECT_GT(line["loss_guide"].get<double>(), 0.0) << "step " << step;
-      ++guided;
-    }
-    if (damped_now) EXPECT_EQ(line["loss_guide"].get<double>(), 0.0) << "step " << step;
-  }
-  EXPECT_GT(guided, 0) << "the guide was never on";
-  std::printf("ws-nerf tiny: guide on for %d logged steps, damping from step %lld\n", guided,
-              static_cast<long long>(damped_from));
-}
-
 // One test case: CTest runs every case in its own process, and the data and executors are
 // shared by all the checks below.
 TEST(GuidedMethodsE2e, ExecutorsDeepDeblurRfWsNerfAndItsAblations) {
@@ -220,7 +190,9 @@ TEST(GuidedMethodsE2e, ExecutorsDeepDeblurRfWsNerfAndItsAblations) {
                 r["timings"]["hook_seconds"].get<double>());
   }
   CheckWhatEachAblationRemoves(variants, telemetries);
-  CheckTheGuideIsOnUntilDampingStarts(telemetries.at("ws-nerf"));
+  const testing::GuideDampingTrace trace = testing::CheckGuideFollowsDamping(telemetries.at("ws-nerf"));
+  std::printf("ws-nerf tiny: guide on in %d log windows, off in %d, damping from step %lld\n",
+              trace.guided_windows, trace.damped_windows, static_cast<long long>(trace.damped_from));
 }
 
 }  // namespace

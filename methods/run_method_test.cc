@@ -90,11 +90,11 @@ TEST(RunConfig, MethodsPresetsAndOverridesResolve) {
   seeded.seed = 1;
   EXPECT_NE(ConfigHash(nerf), ConfigHash(ResolveRunConfig(seeded)));
   // "auto" precision is resolved into the config, so the hash says which precision trained.
-  EXPECT_EQ(nerf.at("trainer").at("field").at("precision"), "auto");
+  EXPECT_EQ(nerf.at("trainer").at("precision"), "auto");
   EXPECT_EQ(nerf.at("precision_resolved"), PrecisionName(ResolvePrecision("auto")));
   for (const char* precision : {"fp32", "bf16"}) {
     RunRequest pinned = SmallRequest(scene, "/tmp/unused");
-    pinned.overrides = {std::string("field.precision=") + precision};
+    pinned.overrides = {std::string("precision=") + precision};
     const Json config = ResolveRunConfig(pinned);
     EXPECT_EQ(config.at("precision_resolved"), precision);
     // The same precision as auto resolves to: the trainer sections differ ("auto" vs the name),

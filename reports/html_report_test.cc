@@ -201,7 +201,6 @@ TEST(HtmlReportNotRealTest, CellsOfRunsWithRandomWeightsAreMarkedAndExplained) {
   for (RunRecord& r : records) {
     if (r.method != "beta") continue;
     r.results["weights"] = {{"dinov2", {{"random-init", true}, {"seed", 0}}}};
-    r = ParseRunRecord(r.results, r.path);
   }
   const std::string html = BuildHtmlReport(records, std::nullopt, {}, nullptr);
   const std::string mark = "<span class=\"not-real\">‡</span>";

@@ -220,7 +220,7 @@ TEST_F(MatrixTest, DatasetPosesAreParsedValidatedRoundTrippedAndFrozen) {
 
   Json bad = Valid();
   bad["datasets"][0]["poses"] = "colmap-ish";
-  EXPECT_NE(ErrorOf(bad).find("m.json.datasets[0].poses: must be \"given\""), std::string::npos)
+  EXPECT_NE(ErrorOf(bad).find("m.json.datasets[0].poses: unknown name 'colmap-ish' (known: given, colmap)"), std::string::npos)
       << ErrorOf(bad);
   EXPECT_NE(ErrorOf(bad).find("'colmap-ish'"), std::string::npos);
   bad["datasets"][0]["poses"] = true;

@@ -26,6 +26,8 @@
 #include "core/atomic_file.h"
 #include "core/json_config.h"
 #include "core/testing.h"
+#include "core/telemetry_file.h"
+#include "methods/guide_damping_testing.h"
 
 namespace wsnerf {
 namespace {
@@ -48,8 +50,19 @@ TEST(RegressE2eTest, TinyMatrixMatchesTheCommittedBaseline) {
   EXPECT_NE(r.output.find("PASSED"), std::string::npos) << r.output;
   const Json report = ReadJsonFile(dir + "/regress.json");
   EXPECT_EQ(report["passed"], true);
-  // The baseline's three and ours (sharp-oracle 20.77 > bad-nerf 19.81 dB, measured).
-  EXPECT_EQ(report["requirements"].size(), 4u);
+  // The baseline's four and ours (sharp-oracle 20.77 > bad-nerf 19.83 dB, measured).
+  EXPECT_EQ(report["requirements"].size(), 5u);
+  // ws-nerf's guide is on (a non-zero guide term) until the controller damps, after the 20%
+  // warm-up (measured: from control step 125 of 600, guide on in 12 log windows, off in 47),
+  // and exactly off from there, as its telemetry and results.json say.
+  const std::string ws = runs + "/motion/scene000/ws-nerf/seed0";
+  TelemetryReadOptions read;
+  read.require_step = false;
+  const testing::GuideDampingTrace trace =
+      testing::CheckGuideFollowsDamping(ReadTelemetryFile(ws + "/telemetry.jsonl", read).records);
+  EXPECT_GE(trace.damped_from, 120);
+  EXPECT_GT(trace.damped_windows, 0);
+  EXPECT_EQ(ReadJsonFile(ws + "/results.json")["weights"]["controller"]["final_damped"], true);
   // The real split's NIQE is computed (shipped official model), ARNIQA stays absent.
   const Json real = ReadJsonFile(runs + "/real/scene000/nerf/seed0/results.json");
   EXPECT_TRUE(real["mean"]["niqe"].is_number()) << real["mean"];

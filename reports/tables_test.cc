@@ -78,13 +78,14 @@ TEST(TablesTest, CellsComputedWithWeightsThatWereNotRealAreMarkedInEveryFormat) 
     EXPECT_TRUE(table.cells[2][c].not_real.empty()) << c;
   }
   EXPECT_TRUE(table.cells[1][0].not_real.empty());  // nerf PSNR: another metric's weights
+  // Its LPIPS cell says "absent" itself: no value was computed, so there is nothing to mark.
   EXPECT_TRUE(table.cells[1][2].absent);
-  EXPECT_EQ(table.cells[1][2].not_real, (std::set<std::string>{"LPIPS (alex) absent"}));
+  EXPECT_TRUE(table.cells[1][2].not_real.empty());
 
   const std::string md = RenderMarkdown(table, std::nullopt);
-  EXPECT_NE(md.find("**25.00**‡"), std::string::npos) << md;
-  EXPECT_NE(md.find("23.00 |"), std::string::npos) << md;  // bad-nerf: no mark
-  EXPECT_EQ(md.find("23.00‡"), std::string::npos) << md;
+  EXPECT_NE(md.find("**25.00‡**"), std::string::npos) << md;
+  EXPECT_NE(md.find("23.00† |"), std::string::npos) << md;  // bad-nerf: only the dagger
+  EXPECT_EQ(md.find("23.00†‡"), std::string::npos) << md;
   EXPECT_NE(md.find("‡ = computed with weights that were not real"), std::string::npos) << md;
   EXPECT_NE(md.find("ws-nerf: DINOv2 random-init"), std::string::npos) << md;
   const std::string tex = RenderLatex(table);
@@ -278,8 +279,8 @@ TEST(TablesTest, FailedJobsShowAsFailedWithTheirErrors) {
       << md;
   EXPECT_NE(RenderLatex(table).find("bad-nerf & failed"), std::string::npos) << RenderLatex(table);
   const std::string csv = RenderCsv(table);
-  EXPECT_NE(csv.find(",not_significant,failed\n"), std::string::npos) << csv;
-  EXPECT_NE(csv.find("bad-nerf,motion,psnr,,,0,0,failed,0,0,,0,1\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find(",not_significant,failed,not_real\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("bad-nerf,motion,psnr,,,0,0,failed,0,0,,0,1,\n"), std::string::npos) << csv;
   EXPECT_NE(csv.find("nerf,motion,psnr,20.5,0,1,1,ok,"), std::string::npos) << csv;
   const std::string per_scene = RenderPerSceneMarkdown(records, failures);
   EXPECT_NE(per_scene.find("| motion | b | nerf | 0 | failed |"), std::string::npos) << per_scene;

@@ -435,12 +435,17 @@ TEST(ControllerPartsTest, PseudoTargetsMoveConfidenceAndRoutingTheWayTheRewardSa
   for (const double reward : {+0.5, -0.5}) {
     torch::manual_seed(3);
     ControllerHeads heads;
-    const at::Tensor h = Rand({1, 128}, 11) * 2.0 - 1.0;
+    // A state whose routing does not already prefer E1, so both directions can be told apart.
+    at::Tensor h;
+    for (uint64_t seed = 11; seed < 40; ++seed) {
+      h = Rand({1, 128}, seed) * 2.0 - 1.0;
+      if (heads.Route(h).argmax(1).item<int64_t>() != kConservativeExpert) break;
+    }
     torch::optim::Adam adam(heads.parameters(), torch::optim::AdamOptions(6e-4));
     const double c0 = heads.Confidence(h).item<double>();
     const at::Tensor w0 = heads.Route(h).detach();
     const int argmax = static_cast<int>(w0.argmax(1).item<int64_t>());
-    ASSERT_NE(argmax, kConservativeExpert) << "pick a seed whose argmax is not E1";
+    ASSERT_NE(argmax, kConservativeExpert);
     const double c_star = ConfidenceTarget(reward, c0, 0.05, 0.5);
     const at::Tensor w_star = RoutingTarget(reward, w0, 0.1, kConservativeExpert);
     const at::Tensor mask = at::full({1, 1, 4, 4}, 0.5);

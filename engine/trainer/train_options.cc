@@ -160,122 +160,112 @@ Json TrainerOptionsToJson(const TrainerOptions& o) {
           {"device", o.device}};
 }
 
-void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOptions* o) {
-  WSNERF_USER_CHECK(json.is_object(), context, ": must be a JSON object");
-  JsonObjectReader r(json, context);
-  r.Read("iterations", &o->iterations);
+namespace {
+
+// An enum field read by name; an unknown name is a UserError naming `where`.
+template <typename E>
+void ReadEnumField(JsonObjectReader& r, const char* key, const std::string& where, E* value) {
+  std::string name = EnumName(*value);
+  r.Read(key, &name);
+  *value = ParseEnum<E>(name, where);
+}
+
+void ReadSampler(JsonObjectReader& r, PatchSamplerOptions* o) {
+  JsonObjectReader s = r.Child("sampler");
+  s.Read("patch_size", &o->patch_size);
+  s.Read("num_patches", &o->num_patches);
+  s.Finish();
+}
+
+void ReadEncoding(JsonObjectReader& f, HashEncodingOptions* x) {
+  JsonObjectReader e = f.Child("encoding");
+  e.Read("num_levels", &x->num_levels);
+  e.Read("features_per_level", &x->features_per_level);
+  e.Read("log2_table_size", &x->log2_table_size);
+  e.Read("base_resolution", &x->base_resolution);
+  e.Read("max_resolution", &x->max_resolution);
+  e.Read("per_level_scale", &x->per_level_scale);
+  e.Read("init_scale", &x->init_scale);
+  e.Finish();
+}
+
+void ReadField(JsonObjectReader& r, const std::string& context, FieldOptions* o) {
+  JsonObjectReader f = r.Child("field");
+  ReadEncoding(f, &o->encoding);
   {
-    JsonObjectReader s = r.Child("sampler");
-    s.Read("patch_size", &o->sampler.patch_size);
-    s.Read("num_patches", &o->sampler.num_patches);
-    s.Finish();
+    JsonObjectReader c = f.Child("contraction");
+    ReadEnumField(c, "type", context + ": field.contraction.type", &o->contraction.type);
+    ReadArray3(c, "center", &o->contraction.center);
+    ReadArray3(c, "half_extent", &o->contraction.half_extent);
+    c.Finish();
   }
-  {
-    JsonObjectReader f = r.Child("field");
-    {
-      JsonObjectReader e = f.Child("encoding");
-      HashEncodingOptions& x = o->field.encoding;
-      e.Read("num_levels", &x.num_levels);
-      e.Read("features_per_level", &x.features_per_level);
-      e.Read("log2_table_size", &x.log2_table_size);
-      e.Read("base_resolution", &x.base_resolution);
-      e.Read("max_resolution", &x.max_resolution);
-      e.Read("per_level_scale", &x.per_level_scale);
-      e.Read("init_scale", &x.init_scale);
-      e.Finish();
-    }
-    {
-      JsonObjectReader c = f.Child("contraction");
-      std::string type = ContractionTypeName(o->field.contraction.type);
-      c.Read("type", &type);
-      o->field.contraction.type = ParseContractionType(type, context + ": field.contraction.type");
-      ReadArray3(c, "center", &o->field.contraction.center);
-      ReadArray3(c, "half_extent", &o->field.contraction.half_extent);
-      c.Finish();
-    }
-    f.Read("geo_features", &o->field.geo_features);
-    f.Read("density_hidden_width", &o->field.density_hidden_width);
-    f.Read("density_hidden_layers", &o->field.density_hidden_layers);
-    f.Read("color_hidden_width", &o->field.color_hidden_width);
-    f.Read("color_hidden_layers", &o->field.color_hidden_layers);
-    f.Read("sh_degree", &o->field.sh_degree);
-    {
-      std::string activation = DensityActivationName(o->field.density_activation);
-      f.Read("density_activation", &activation);
-      o->field.density_activation =
-          ParseDensityActivation(activation, context + ": field.density_activation");
-    }
-    f.Read("density_bias", &o->field.density_bias);
-    f.Finish();
-  }
-  {
-    JsonObjectReader x = r.Child("render");
-    x.Read("near", &o->render.near);
-    x.Read("far", &o->render.far);
-    x.Read("max_samples_per_ray", &o->render.max_samples_per_ray);
-    x.Read("stratified", &o->render.stratified);
-    x.Read("use_occupancy", &o->render.use_occupancy);
-    x.Read("early_stop_eps", &o->render.prune.early_stop_eps);
-    x.Read("alpha_threshold", &o->render.prune.alpha_threshold);
-    x.Read("prune_check_every", &o->render.prune.check_every);
-    x.Read("prune_min_saving", &o->render.prune.min_saving);
-    x.Read("random_background", &o->render.random_background);
-    ReadArray3(x, "background", &o->render.background);
-    x.Finish();
-  }
-  {
-    JsonObjectReader x = r.Child("occupancy");
-    x.Read("resolution", &o->occupancy.resolution);
-    x.Read("threshold", &o->occupancy.threshold);
-    x.Read("ema_decay", &o->occupancy.ema_decay);
-    x.Read("warmup_steps", &o->occupancy.warmup_steps);
-    x.Read("update_every", &o->occupancy.update_every);
-    x.Finish();
-  }
-  r.Read("precision", &o->field.precision);
-  r.Read("use_occupancy", &o->use_occupancy);
-  r.Read("auto_bounds", &o->auto_bounds);
-  r.Read("eval_samples_per_ray", &o->eval_samples_per_ray);
-  {
-    std::string images = TrainingImagesName(o->training_images);
-    r.Read("training_images", &images);
-    o->training_images = ParseTrainingImages(images, context + ": training_images");
-  }
-  r.Read("blur_model", &o->blur_model);
-  {
-    JsonObjectReader x = r.Child("trajectory");
-    std::string model = TrajectoryModelName(o->trajectory.model);
-    x.Read("model", &model);
-    o->trajectory.model = ParseTrajectoryModel(model, context + ": trajectory.model");
-    x.Read("num_virtual_cameras", &o->trajectory.num_virtual_cameras);
-    x.Read("anchor_middle", &o->trajectory.anchor_middle);
-    x.Read("initial_noise", &o->trajectory.initial_noise);
-    x.Finish();
-  }
-  {
-    std::string name = BlurKernelName(o->blur_kernel);
-    r.Read("blur_kernel", &name);
-    o->blur_kernel = ParseBlurKernel(name, context + ": blur_kernel");
-  }
-  {
-    JsonObjectReader x = r.Child("kernel");
-    DeformableKernelOptions& k = o->kernel;
-    x.Read("num_points", &k.num_points);
-    x.Read("view_embedding", &k.view_embedding);
-    x.Read("point_frequencies", &k.point_frequencies);
-    x.Read("pixel_frequencies", &k.pixel_frequencies);
-    x.Read("hidden_layers", &k.hidden_layers);
-    x.Read("hidden_width", &k.hidden_width);
-    x.Read("window", &k.window);
-    x.Read("init_radius", &k.init_radius);
-    x.Read("jitter", &k.jitter);
-    x.Read("origin_scale", &k.origin_scale);
-    x.Read("anchor_first_point", &k.anchor_first_point);
-    x.Read("align_weight", &k.align_weight);
-    x.Read("align_end_fraction", &k.align_end_fraction);
-    x.Read("start_fraction", &k.start_fraction);
-    x.Finish();
-  }
+  f.Read("geo_features", &o->geo_features);
+  f.Read("density_hidden_width", &o->density_hidden_width);
+  f.Read("density_hidden_layers", &o->density_hidden_layers);
+  f.Read("color_hidden_width", &o->color_hidden_width);
+  f.Read("color_hidden_layers", &o->color_hidden_layers);
+  f.Read("sh_degree", &o->sh_degree);
+  ReadEnumField(f, "density_activation", context + ": field.density_activation",
+                &o->density_activation);
+  f.Read("density_bias", &o->density_bias);
+  f.Finish();
+}
+
+void ReadRender(JsonObjectReader& r, RenderOptions* o) {
+  JsonObjectReader x = r.Child("render");
+  x.Read("near", &o->near);
+  x.Read("far", &o->far);
+  x.Read("max_samples_per_ray", &o->max_samples_per_ray);
+  x.Read("stratified", &o->stratified);
+  x.Read("use_occupancy", &o->use_occupancy);
+  x.Read("early_stop_eps", &o->prune.early_stop_eps);
+  x.Read("alpha_threshold", &o->prune.alpha_threshold);
+  x.Read("prune_check_every", &o->prune.check_every);
+  x.Read("prune_min_saving", &o->prune.min_saving);
+  x.Read("random_background", &o->random_background);
+  ReadArray3(x, "background", &o->background);
+  x.Finish();
+}
+
+void ReadOccupancy(JsonObjectReader& r, OccupancyGridOptions* o) {
+  JsonObjectReader x = r.Child("occupancy");
+  x.Read("resolution", &o->resolution);
+  x.Read("threshold", &o->threshold);
+  x.Read("ema_decay", &o->ema_decay);
+  x.Read("warmup_steps", &o->warmup_steps);
+  x.Read("update_every", &o->update_every);
+  x.Finish();
+}
+
+void ReadTrajectory(JsonObjectReader& r, const std::string& context, TrajectoryOptions* o) {
+  JsonObjectReader x = r.Child("trajectory");
+  ReadEnumField(x, "model", context + ": trajectory.model", &o->model);
+  x.Read("num_virtual_cameras", &o->num_virtual_cameras);
+  x.Read("anchor_middle", &o->anchor_middle);
+  x.Read("initial_noise", &o->initial_noise);
+  x.Finish();
+}
+
+void ReadKernel(JsonObjectReader& r, DeformableKernelOptions* k) {
+  JsonObjectReader x = r.Child("kernel");
+  x.Read("num_points", &k->num_points);
+  x.Read("view_embedding", &k->view_embedding);
+  x.Read("point_frequencies", &k->point_frequencies);
+  x.Read("pixel_frequencies", &k->pixel_frequencies);
+  x.Read("hidden_layers", &k->hidden_layers);
+  x.Read("hidden_width", &k->hidden_width);
+  x.Read("window", &k->window);
+  x.Read("init_radius", &k->init_radius);
+  x.Read("jitter", &k->jitter);
+  x.Read("origin_scale", &k->origin_scale);
+  x.Read("anchor_first_point", &k->anchor_first_point);
+  x.Read("align_weight", &k->align_weight);
+  x.Read("align_end_fraction", &k->align_end_fraction);
+  x.Read("start_fraction", &k->start_fraction);
+  x.Finish();
+}
+
+void ReadRatesAndSchedule(JsonObjectReader& r, TrainerOptions* o) {
   r.Read("lr_mlp_init", &o->lr_mlp_init);
   r.Read("lr_mlp_final", &o->lr_mlp_final);
   r.Read("lr_grid_init", &o->lr_grid_init);
@@ -293,6 +283,28 @@ void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOpt
   r.Read("probe_every", &o->probe_every);
   r.Read("param_check_every", &o->param_check_every);
   r.Read("progress_interval_s", &o->progress_interval_s);
+}
+
+}  // namespace
+
+void ReadTrainerOptions(const Json& json, const std::string& context, TrainerOptions* o) {
+  WSNERF_USER_CHECK(json.is_object(), context, ": must be a JSON object");
+  JsonObjectReader r(json, context);
+  r.Read("iterations", &o->iterations);
+  ReadSampler(r, &o->sampler);
+  ReadField(r, context, &o->field);
+  ReadRender(r, &o->render);
+  ReadOccupancy(r, &o->occupancy);
+  r.Read("precision", &o->field.precision);
+  r.Read("use_occupancy", &o->use_occupancy);
+  r.Read("auto_bounds", &o->auto_bounds);
+  r.Read("eval_samples_per_ray", &o->eval_samples_per_ray);
+  ReadEnumField(r, "training_images", context + ": training_images", &o->training_images);
+  r.Read("blur_model", &o->blur_model);
+  ReadTrajectory(r, context, &o->trajectory);
+  ReadEnumField(r, "blur_kernel", context + ": blur_kernel", &o->blur_kernel);
+  ReadKernel(r, &o->kernel);
+  ReadRatesAndSchedule(r, o);
   r.Read("device", &o->device);
   r.Finish();
 }
