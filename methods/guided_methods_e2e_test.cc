@@ -134,16 +134,20 @@ TEST(GuidedMethodsE2e, ExecutorsDeepDeblurRfWsNerfAndItsAblations) {
   const RunOutcome outcome = Train("deepdeblurrf", out);
   const Json& r = outcome.results;
   EXPECT_TRUE(r["mean"]["psnr"].is_number());
-  // The guide loss falls within the first cycle (steps 1-10 vs 41-50). Over the whole run it
-  // need not: at step 50 D is refreshed by Ng from a 50-step field's render, a new target.
-  double loss_10 = 0, loss_50 = 0;
+  // The guide loss (the only loss) falls: measured on this deterministic run (logged every 10
+  // steps) 0.405 at step 10, 0.404 at 50 (the first cycle barely moves it: within 0.2%, no
+  // check), 0.311 at 60 right after D is refreshed by Ng, 0.278 at 100. The checks take about
+  // half of each measured fall: over the run (-31%) by 15%, over the second cycle (-11%) by 5%.
+  double loss_10 = 0, loss_60 = 0, loss_100 = 0;
   for (const Json& line : ReadTelemetry(TelemetryPath(out))) {
     if (line.contains("event") || !line.contains("loss_guide")) continue;
     if (line["step"] == 10) loss_10 = line["loss_guide"];
-    if (line["step"] == 50) loss_50 = line["loss_guide"];
+    if (line["step"] == 60) loss_60 = line["loss_guide"];
+    if (line["step"] == 100) loss_100 = line["loss_guide"];
   }
   EXPECT_GT(loss_10, 0.0);
-  EXPECT_LT(loss_50, loss_10);
+  EXPECT_LT(loss_100, 0.85 * loss_10);
+  EXPECT_LT(loss_100, 0.95 * loss_60);
   EXPECT_EQ(r["weights"]["guide"]["refreshes_done"], 1);  // 2 cycles: 1 boundary
   // The executors record names the very files that trained: their sha256.
   const Json& executors = r["weights"]["executors"];
@@ -190,9 +194,14 @@ TEST(GuidedMethodsE2e, ExecutorsDeepDeblurRfWsNerfAndItsAblations) {
                 r["timings"]["hook_seconds"].get<double>());
   }
   CheckWhatEachAblationRemoves(variants, telemetries);
-  const testing::GuideDampingTrace trace = testing::CheckGuideFollowsDamping(telemetries.at("ws-nerf"));
-  std::printf("ws-nerf tiny: guide on in %d log windows, off in %d, damping from step %lld\n",
-              trace.guided_windows, trace.damped_windows, static_cast<long long>(trace.damped_from));
+  // In every variant the guide term follows I_damp (measured for no-fusion: damping from control
+  // step 40 of 100; the 600-step tiny matrix run asserts that damping starts, RegressE2eTest).
+  for (const auto& [method, telemetry] : telemetries) {
+    const testing::GuideDampingTrace trace = testing::CheckGuideFollowsDamping(telemetry);
+    std::printf("%s tiny: guide on in %d log windows, off in %d, damping from step %lld\n",
+                method.c_str(), trace.guided_windows, trace.damped_windows,
+                static_cast<long long>(trace.damped_from));
+  }
 }
 
 }  // namespace

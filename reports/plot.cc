@@ -12,6 +12,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/natural_sort.h"
 #include "core/json_config.h"
 #include "core/telemetry_file.h"
 #include "reports/telemetry_panels.h"
@@ -43,16 +44,6 @@ constexpr int kLegendPadding = 75;
 constexpr int kLegendPixelsPerChar = 11;
 // Narrowest data area a panel keeps when a long key would widen the legend further.
 constexpr int kMinDataWidth = 200;
-
-// ctrl_route_2 before ctrl_route_10: numeric suffixes compare as numbers.
-bool SuffixLess(const std::string& a, const std::string& b, size_t prefix_length) {
-  const std::string sa = a.substr(prefix_length), sb = b.substr(prefix_length);
-  const bool na = !sa.empty() && sa.find_first_not_of("0123456789") == std::string::npos;
-  const bool nb = !sb.empty() && sb.find_first_not_of("0123456789") == std::string::npos;
-  if (na && nb && sa.size() != sb.size()) return sa.size() < sb.size();
-  if (na != nb) return na;
-  return sa < sb;
-}
 
 // PLplot reads '#' as the start of an escape sequence (#u superscript, ...): double it.
 std::string PlplotText(const std::string& text) {
@@ -305,7 +296,7 @@ std::vector<PlotPanel> TelemetryPanels(const std::map<std::string, PlotSeries>& 
         matched.push_back(&it->second);
       }
       std::sort(matched.begin(), matched.end(), [&](const PlotSeries* a, const PlotSeries* b) {
-        return SuffixLess(a->key, b->key, prefix.size());
+        return NaturalLess(a->key, b->key);  // ctrl_route_2 before ctrl_route_10
       });
       for (const PlotSeries* s : matched) panel.series.push_back(*s);
     }

@@ -1,9 +1,11 @@
-// End to end, as CI runs it: generate the tiny data, run the tiny matrix
-// (configs/matrices/tiny.json) and check it with `wsnerf regress` against the committed
-// baseline configs/baselines/tiny.json, whose tolerances and must-beat requirements travel in
-// the file: sharp-oracle beats nerf on motion PSNR by more than 0.5 dB, and the claim the project
-// exists to check, a deblurring method (bad-nerf) beats plain nerf on motion blur, in PSNR and
-// SSIM. A broken trainer, blur model, renderer or metric fails here, not only in the slow
+// End to end, as CI runs it: `wsnerf quick --preset tiny --matrix configs/matrices/tiny.json`
+// (the tiny data, the tiny 2D executors, the tiny matrix) and `wsnerf regress` against the
+// committed baseline configs/baselines/tiny.json, whose tolerances and must-beat requirements
+// travel in the file: sharp-oracle beats nerf on motion PSNR by more than 0.5 dB, and the claims
+// the project exists to check, a deblurring method (bad-nerf) beats plain nerf on motion blur in
+// PSNR and SSIM, and so does ws-nerf (BAD-NeRF's blur model plus the controller's guide) in PSNR
+// by more than 0.15 dB (measured +0.32 on this deterministic seed-0 run; about half of it). A
+// broken trainer, blur model, renderer, controller or metric fails here, not only in the slow
 // quality test.
 //
 // The baseline's tolerances, from measured variation of these runs on the CI machine kind
