@@ -154,7 +154,7 @@ TEST(WsnerfCliTest, SlurmArrayTaskFindsTheDataRootFromAnotherFolder) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / ("wsnerf_cli_slurm_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  for (const char* s : {"motion/test/scene000", "real/test/scene000"})
+  for (const char* s : {"data/motion/test/scene000", "data/real/test/scene000"})
     fs::create_directories(dir / "data dir" / s);
   const std::string matrix = std::string(WSNERF_SOURCE_DIR) + "/configs/matrices/tiny.json";
   Result r = RunWsnerf("bench " + matrix + " --data-root '" + (dir / "data dir").string() +
@@ -162,11 +162,11 @@ TEST(WsnerfCliTest, SlurmArrayTaskFindsTheDataRootFromAnotherFolder) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const fs::path slurm = dir / "runs" / "tiny" / "slurm";
   ASSERT_TRUE(fs::exists(slurm / "array.sbatch")) << r.output;
-  // Task 3 of 4 (nerf on the real split), started from / without --data-root.
-  r = wsnerf::testing::RunCommand("cd / && SLURM_ARRAY_TASK_ID=3 bash '" +
+  // Task 4 of 5 (nerf on the real split), started from / without --data-root.
+  r = wsnerf::testing::RunCommand("cd / && SLURM_ARRAY_TASK_ID=4 bash '" +
                                   (slurm / "array.sbatch").string() + "' --dry-run");
   EXPECT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("4 jobs, 0 done, 1 to run"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("5 jobs, 0 done, 1 to run"), std::string::npos) << r.output;
   EXPECT_EQ(r.output.find("does not exist"), std::string::npos) << r.output;
   fs::remove_all(dir);
 }
