@@ -120,7 +120,8 @@ TEST(ColmapMatrixE2eTest, PosesFromColmapAreCachedAndUnregisteredViewsFailTheirJ
       << table;
   const std::string per_scene = ReadFileToString(dir + "/tables/per_scene.md");
   EXPECT_NE(per_scene.find("| motion | scene001 | nerf | 0 | failed |"), std::string::npos) << per_scene;
-  EXPECT_NE(ReadFileToString(dir + "/tables/table1.csv").find(",1\n"), std::string::npos);
+  // The CSV's `failed` column (before the last, `not_real`, which is empty here) counts it.
+  EXPECT_NE(ReadFileToString(dir + "/tables/table1.csv").find(",1,\n"), std::string::npos);
 
   // Again: both outcomes come from the cache (no COLMAP run), the trained job is done.
   r = Wsnerf(bench);
