@@ -50,6 +50,10 @@ void AddEvalOptions(CLI::App& app, EvalArgs* args) {
   app.add_option("--niqe-model", resources.niqe_model_path,
                  "NIQE pristine model: official modelparameters.mat or a niqe-fit .json "
                  "(default: --models' niqe_modelparameters.mat, else the shipped official one)");
+  app.add_option("--niqe-block-size", resources.niqe.block_size,
+                 "NIQE block side at full scale (the official model is fitted at 96)")
+      ->capture_default_str()
+      ->check(CLI::Range(8, 4096));
   app.add_option("--niqe-gray", args->niqe_gray, "NIQE gray conversion: rgb2gray | ycbcr")
       ->capture_default_str();
   app.add_option("--arniqa-downscale", args->arniqa_downscale,
@@ -102,7 +106,9 @@ Json EvalResultJson(const EvalArgs& args, const EvaluationSummary& summary) {
     result["gt_dir"] = args.gt_dir;
     result["gt"] = ImageSetHash(ListImagesByStem(args.gt_dir));
   }
-  result["options"] = {{"niqe_gray", args.niqe_gray}, {"arniqa_downscale", args.arniqa_downscale}};
+  result["options"] = {{"niqe_gray", args.niqe_gray},
+                       {"niqe_block_size", args.resources.niqe.block_size},
+                       {"arniqa_downscale", args.arniqa_downscale}};
   result["environment"] = EnvironmentJson("cpu");
   return result;
 }

@@ -33,6 +33,11 @@ int RunGenerateCommand(int argc, char** argv) {
   app.add_option("--aperture-samples", options.aperture_samples, "Override: aperture samples");
   app.add_option("--motion-blur-scale", options.motion_blur_scale,
                  "Override: multiply the motion-blur extent range (1.5-5% of the width)");
+  app.add_option("--sharp-samples", options.sharp_pixel_samples,
+                 "Override: primary samples per pixel of the sharp renders");
+  app.add_option("--real-scale", options.real_scale,
+                 "Override: the real-like split's size as a multiple of the preset's (NIQE's "
+                 "96-px blocks)");
   app.add_flag("--linear-exr", options.write_linear_exr,
                "Also write linear EXR radiance, depth and saturation masks under linear/");
   app.add_flag("--no-preview", no_preview, "Do not write preview.png");

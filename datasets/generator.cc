@@ -121,6 +121,7 @@ struct SceneSetup {
   std::string dir;
   BlurSplit split = BlurSplit::kMotion;
   bool real_test = false;  // real/test scenes get no sharp GT (nv/, images_test/)
+  std::string sharp_check_dir;  // real/test: OUT/real/sharp/<scene>, outside the evaluated split
   GeneratorPreset preset;
   int threads = 0;
   bool write_linear_exr = false;
@@ -148,6 +149,7 @@ struct GeneratedView {
 
 void CreateSceneFolders(const std::string& dir, bool real_test, bool write_linear_exr) {
   CreateDirectories(dir + "/blur");
+  if (real_test) CreateDirectories(RealSharpCheckDir(dir));
   if (!real_test) {
     CreateDirectories(dir + "/nv");
     CreateDirectories(dir + "/images_test");
@@ -206,6 +208,7 @@ SceneSetup SetUpScene(const std::string& dir, BlurSplit split, bool real_test, u
   s.dir = dir;
   s.split = split;
   s.real_test = real_test;
+  if (real_test) s.sharp_check_dir = RealSharpCheckDir(dir);
   s.preset = preset;
   s.threads = threads;
   s.write_linear_exr = write_linear_exr;
@@ -332,13 +335,18 @@ void WriteDegradedView(const SceneSetup& s, const std::string& stem,
 }
 
 // GT of a training view, images_test/NNN.png: the central sub-frame (motion) / pinhole render
-// (defocus), i.e. the view pose itself, under the same low light as the capture.
+// (defocus), i.e. the view pose itself, under the same low light as the capture. A real/test
+// scene's goes to its sharp_check_dir instead, so that the evaluated split keeps no GT.
 void WriteTrainingGroundTruth(const SceneSetup& s, const Camera& cam, const std::string& stem,
                               const RayTracerOptions& sharp_options, View* view) {
   const int w = s.preset.width, h = s.preset.height;
   RayTracerOutput sharp = RenderPinhole(s.scene, cam, sharp_options);
   std::vector<float> gt = sharp.radiance;
   ScaleRadiance(s.low_light, &gt);
+  if (s.real_test) {
+    WritePng(s.sharp_check_dir + "/" + stem + ".png", Gamma(gt), w, h);
+    return;
+  }
   WritePng(s.dir + "/images_test/" + stem + ".png", Gamma(gt), w, h);
   if (s.write_linear_exr) WriteExr(s.dir + "/linear/sharp_" + stem + ".exr", gt, w, h, 3);
   view->sharp_path = "images_test/" + stem + ".png";
@@ -357,7 +365,7 @@ std::vector<float> RenderTrainingView(const SceneSetup& s, const Camera& cam,
   RayTracerOutput blur = RenderAverage(s.scene, cam, exposure.samples, blur_options);
   ScaleRadiance(s.low_light, &blur.radiance);
   WriteDegradedView(s, stem, blur.radiance, rng, view, record);
-  if (!s.real_test) WriteTrainingGroundTruth(s, cam, stem, sharp_options, view);
+  WriteTrainingGroundTruth(s, cam, stem, sharp_options, view);
   return blur.depth;
 }
 
@@ -565,7 +573,8 @@ GeneratorResult Generate(const GeneratorOptions& options) {
     const uint64_t split_index = static_cast<uint64_t>(job.split);
     const uint64_t scene_seed = internal::HashCombine(
         options.seed, split_index + 1, (job.test ? 0 : 100000) + static_cast<uint64_t>(job.index));
-    GenerateOneScene(g.dir, job.split, job.test, scene_seed, preset, options.num_views, options.threads,
+    GenerateOneScene(g.dir, job.split, job.test, scene_seed, preset.ForSplit(job.split),
+                     options.num_views, options.threads,
                      options.write_linear_exr);
     g.seconds = Seconds(ts);
     result.scenes.push_back(g);
@@ -595,7 +604,8 @@ GeneratorResult Generate(const GeneratorOptions& options) {
                  {"motion_blur_scale", preset.motion_blur_scale},
                  {"pixel_samples", preset.pixel_samples},
                  {"sharp_pixel_samples", preset.sharp_pixel_samples},
-                 {"shadow_samples", preset.shadow_samples}};
+                 {"shadow_samples", preset.shadow_samples},
+                 {"real_scale", preset.real_scale}};
   j["splits"] = splits;
   j["num_views"] = options.num_views;
   j["hold"] = kHold;

@@ -16,6 +16,9 @@
 //                       read as sRGB by our readers, see README of datasets)
 //   nv/NNN.png          the 5 sharp test views (indices 0, 8, 16, 24, 32), gamma 1/2.2, no noise;
 //                       NOT written for real/test scenes (no GT in the evaluated real-like split)
+//   OUT/real/sharp/<scene>/NNN.png  the sharp GT of a real/test scene's training views, outside
+//                       the evaluated split: only for checking that NIQE ranks sharp above
+//                       blurry on the split's own views (CheckNiqeOrdering)
 //   images_test/NNN.png sharp GT of the training views (central sub-frame / pinhole render);
 //                       not written for real/test scenes
 //   hold=8              empty file (BlurRF convention)
@@ -59,7 +62,13 @@ struct GeneratorPreset {
   // Multiplies the motion-blur extent range (1.5-5% of the width; SB 2-5%), for studies over the
   // blur strength (3 gives 6-19 px on a tiny 128-px view). Recorded in generator.json.
   double motion_blur_scale = 1.0;
+  // The real-like split is rendered at real_scale x (width, height): it is scored only by
+  // no-reference metrics, and the official NIQE model's 96-px blocks must be numerous enough for
+  // NIQE to rank the sharp views above the blurry ones (measured per preset in datasets/README).
+  int real_scale = 1;
   void Check() const;
+  // The preset a split is rendered with: real_scale applied to the real-like split.
+  GeneratorPreset ForSplit(BlurSplit split) const;
 };
 GeneratorPreset GetGeneratorPreset(const std::string& name);  // UserError for unknown names
 
@@ -76,6 +85,8 @@ struct GeneratorOptions {
   int test_scenes = -1, train_scenes = -1;
   int motion_subframes = -1, aperture_samples = -1;
   double motion_blur_scale = -1;
+  int real_scale = -1;
+  int sharp_pixel_samples = -1;
   int num_views = 34;              // rig size (34 = BlurRF); hold is always 8
   bool write_linear_exr = false;   // linear/ sub-products
   bool write_preview = true;       // OUT/preview.png
@@ -97,6 +108,9 @@ struct GeneratorResult {
   std::string preview_path;  // empty when not written
   double seconds = 0;
 };
+
+// OUT/real/sharp/<scene> for the real/test scene folder OUT/real/test/<scene>.
+std::string RealSharpCheckDir(const std::string& real_test_scene_dir);
 
 // Generates every scene (atomically per file); existing files are overwritten.
 GeneratorResult Generate(const GeneratorOptions& options);

@@ -1,5 +1,6 @@
 // The generator's presets and options (datasets/generator.h): split names, the tiny / quick /
 // paper presets and the checks of a run's options.
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,11 @@ const std::vector<BlurSplit>& AllBlurSplits() {
   return kAll;
 }
 
+std::string RealSharpCheckDir(const std::string& real_test_scene_dir) {
+  const std::filesystem::path dir(real_test_scene_dir);
+  return (dir.parent_path().parent_path() / "sharp" / dir.filename()).string();
+}
+
 void GeneratorPreset::Check() const {
   WSNERF_USER_CHECK(width >= 16 && height >= 16 && width <= 8192 && height <= 8192,
                     "generator preset '", name, "': image size ", width, "x", height,
@@ -36,6 +42,19 @@ void GeneratorPreset::Check() const {
                     "': motion_blur_scale ", motion_blur_scale, " must be in (0, 10)");
   WSNERF_USER_CHECK(pixel_samples >= 1 && sharp_pixel_samples >= 1 && shadow_samples >= 1,
                     "generator preset '", name, "': sample counts must be >= 1");
+  WSNERF_USER_CHECK(real_scale >= 1 && real_scale <= 8 && width * real_scale <= 8192 &&
+                        height * real_scale <= 8192,
+                    "generator preset '", name, "': real_scale ", real_scale,
+                    " must be in 1..8 with the scaled size within 8192");
+}
+
+GeneratorPreset GeneratorPreset::ForSplit(BlurSplit split) const {
+  GeneratorPreset p = *this;
+  if (split == BlurSplit::kReal) {
+    p.width *= real_scale;
+    p.height *= real_scale;
+  }
+  return p;
 }
 
 GeneratorPreset GetGeneratorPreset(const std::string& name) {
@@ -82,6 +101,8 @@ GeneratorPreset GeneratorOptions::ResolvedPreset() const {
   if (motion_subframes > 0) p.motion_subframes = motion_subframes;
   if (aperture_samples > 0) p.aperture_samples = aperture_samples;
   if (motion_blur_scale > 0) p.motion_blur_scale = motion_blur_scale;
+  if (real_scale > 0) p.real_scale = real_scale;
+  if (sharp_pixel_samples > 0) p.sharp_pixel_samples = sharp_pixel_samples;
   return p;
 }
 

@@ -140,11 +140,27 @@ TEST(Generator, SceneReadsBackWithTheExactGeneratorPoses) {
   EXPECT_TRUE(ReadJsonFile(dir + "/generator.json")["scene"].contains("objects"));
 }
 
+// The evaluated real-like folder holds no GT; the sharp views of its training poses go to
+// OUT/real/sharp/<scene>, outside it, for the NIQE ordering check (reports/real_split_niqe.h).
 TEST(Generator, RealLikeTestScenesHaveNoSharpGroundTruth) {
-  const std::string dir = testing::MakeTempDir("gen_real") + "/scene000";
+  const std::string out = testing::MakeTempDir("gen_real");
+  const std::string dir = out + "/real/test/scene000";
   Json record = GenerateOneScene(dir, BlurSplit::kReal, true, 5, MiniPreset(), 9, 2, false);
   EXPECT_FALSE(fs::exists(dir + "/nv"));
   EXPECT_FALSE(fs::exists(dir + "/images_test"));
+  const std::string sharp = out + "/real/sharp/scene000";
+  EXPECT_EQ(RealSharpCheckDir(dir), sharp);
+  int sharp_views = 0;
+  for (const auto& entry : fs::directory_iterator(sharp)) {
+    ++sharp_views;
+    const std::string stem = entry.path().filename().string();
+    ASSERT_TRUE(fs::exists(dir + "/blur/" + stem)) << stem;  // the same training poses
+    const Image clean = ReadImage(entry.path().string());
+    const Image blurry = ReadImage(dir + "/blur/" + stem);
+    EXPECT_EQ(clean.Width(), blurry.Width());
+    EXPECT_GT((clean.data - blurry.data).abs().mean().item<double>(), 0.005) << stem;
+  }
+  EXPECT_EQ(sharp_views, 7);  // 9 views, hold 8: views 0 and 8 are test views
   Scene s = ReadScene(dir);
   ASSERT_EQ(s.views.size(), 9u);
   EXPECT_TRUE(s.views[0].image_path.empty());
@@ -157,8 +173,8 @@ TEST(Generator, RealLikeTestScenesHaveNoSharpGroundTruth) {
   EXPECT_LT(record["low_light_factor"].get<double>(), 0.5);
 }
 
-TEST(Generator, GenerateWritesTheDocumentedLayoutAndPreview) {
-  const std::string out = testing::MakeTempDir("gen_all");
+// Every split at 40x28, one test and one training scene, 9 views, few samples.
+GeneratorOptions SmallOptions(const std::string& out) {
   GeneratorOptions o;
   o.out_dir = out;
   o.width = 40;
@@ -170,7 +186,12 @@ TEST(Generator, GenerateWritesTheDocumentedLayoutAndPreview) {
   o.num_views = 9;
   o.threads = 2;
   o.progress = false;
-  GeneratorResult r = Generate(o);
+  return o;
+}
+
+TEST(Generator, GenerateWritesTheDocumentedLayoutAndPreview) {
+  const std::string out = testing::MakeTempDir("gen_all");
+  GeneratorResult r = Generate(SmallOptions(out));
   ASSERT_EQ(r.scenes.size(), 7u);  // motion, defocus, sb: test + train; real: test only
   for (const char* d : {"motion/test/scene000", "motion/train/scene000", "defocus/train/scene000",
                         "sb/test/scene000", "real/test/scene000"}) {
@@ -183,6 +204,26 @@ TEST(Generator, GenerateWritesTheDocumentedLayoutAndPreview) {
   Json j = ReadJsonFile(out + "/generator.json");
   EXPECT_EQ(j["scenes"].size(), 7u);
   EXPECT_EQ(j["preset"]["width"], 40);
+  EXPECT_EQ(j["preset"]["real_scale"], 1);
+  EXPECT_TRUE(fs::is_directory(out + "/real/sharp/scene000"));
+}
+
+TEST(Generator, RealScaleEnlargesOnlyTheRealLikeSplit) {
+  const std::string out = testing::MakeTempDir("gen_real_scale");
+  GeneratorOptions o = SmallOptions(out);
+  o.splits = {BlurSplit::kMotion, BlurSplit::kReal};
+  o.real_scale = 2;
+  o.train_scenes = 0;
+  o.write_preview = false;
+  Generate(o);
+  EXPECT_EQ(ReadImage(out + "/motion/test/scene000/blur/001.png").Width(), 40);
+  const Image real = ReadImage(out + "/real/test/scene000/blur/001.png");
+  EXPECT_EQ(real.Width(), 80);
+  EXPECT_EQ(real.Height(), 56);
+  EXPECT_EQ(ReadImage(out + "/real/sharp/scene000/001.png").Width(), 80);
+  EXPECT_EQ(ReadJsonFile(out + "/generator.json")["preset"]["real_scale"], 2);
+  o.real_scale = 9;
+  EXPECT_THROW(o.Check(), UserError);
 }
 
 }  // namespace

@@ -78,6 +78,30 @@ void RunRequest::Check() const {
                     "train: --protocol must be auto, blurrf, nerfbaselines or real");
 }
 
+// evaluation.niqe_model (a niqe-fit JSON or the official .mat; "" = the default model) and
+// evaluation.niqe_block_size: checked here, and the model's sha256 joins the config so that a
+// refitted model re-evaluates the run.
+static void CheckEvaluationConfig(Json* evaluation) {
+  for (const auto& [key, value] : evaluation->items()) {
+    WSNERF_USER_CHECK(key == "niqe_model" || key == "niqe_block_size", "--set evaluation.", key,
+                      ": unknown key (known: niqe_model, niqe_block_size)");
+  }
+  WSNERF_USER_CHECK((*evaluation)["niqe_model"].is_string(),
+                    "--set evaluation.niqe_model: expected a path");
+  WSNERF_USER_CHECK((*evaluation)["niqe_block_size"].is_number_integer(),
+                    "--set evaluation.niqe_block_size: expected an integer");
+  const int block = (*evaluation)["niqe_block_size"].get<int>();
+  WSNERF_USER_CHECK(block >= 8 && block % 2 == 0, "--set evaluation.niqe_block_size=", block,
+                    ": must be even and at least 8");
+  const std::string model = (*evaluation)["niqe_model"].get<std::string>();
+  if (!model.empty()) {
+    WSNERF_USER_CHECK(fs::is_regular_file(model), "--set evaluation.niqe_model=", model,
+                      ": no such file");
+    (*evaluation)["niqe_model"] = fs::absolute(model).lexically_normal().string();
+    (*evaluation)["niqe_model_sha256"] = Sha256File(model);
+  }
+}
+
 Json ResolveRunConfig(const RunRequest& request) {
   request.Check();
   const MethodInfo& method = FindMethod(request.method);
@@ -108,6 +132,13 @@ Json ResolveRunConfig(const RunRequest& request) {
                        {"cache", poses.value("cache", std::string())},
                        {"record_sha256", Sha256File((scene_path / kPosesRecordFile).string())}};
   }
+  // Evaluation settings exist in a config only when a run sets one (e.g. the real-like split's
+  // NIQE model, reports/quick_job.cc), so every other run keeps its config hash.
+  for (const std::string& assignment : request.overrides) {
+    if (assignment.rfind("evaluation.", 0) == 0) {
+      config["evaluation"] = {{"niqe_model", ""}, {"niqe_block_size", NiqeOptions().block_size}};
+    }
+  }
   for (const std::string& assignment : request.overrides) {
     const std::string key = assignment.substr(0, assignment.find('='));
     const std::string top = key.substr(0, key.find('.'));
@@ -124,6 +155,7 @@ Json ResolveRunConfig(const RunRequest& request) {
       config["trainer"] = trainer_only;
     }
   }
+  if (config.contains("evaluation")) CheckEvaluationConfig(&config["evaluation"]);
   const TrainerOptions resolved = OptionsFromConfig(config, "--set");  // types, keys, ranges
   // "auto" precision becomes bf16 or fp32 by CPU: the resolved one is part of the config (and of
   // its hash), so a folder trained in bf16 is not "done" for a machine that would run fp32.
@@ -226,6 +258,10 @@ RunOutcome RunMethod(const RunRequest& request) {
   if (protocol == "auto") protocol = AllTestViewsHaveGt(scene) ? "blurrf" : "real";
   MetricResources resources;
   resources.models_dir = context.models_dir;
+  if (config.contains("evaluation")) {
+    resources.niqe_model_path = config.at("evaluation").at("niqe_model").get<std::string>();
+    resources.niqe.block_size = config.at("evaluation").at("niqe_block_size").get<int>();
+  }
   const RenderEvaluation evaluation = EvaluateRenders(MetricEvaluator(protocol, resources), rendered);
   const Json& metrics = evaluation.summary;
   Json weights = metrics.value("weights", Json::object());
@@ -265,6 +301,15 @@ RunOutcome RunMethod(const RunRequest& request) {
       {"poses", ReadPosesRecord(config.at("scene_dir").get<std::string>())},
       {"sha256", {{"renders", evaluation.render_sha256}, {"gt", evaluation.gt_sha256}}},
       {"renders_dir", "renders/test"}};
+  // How the no-reference metrics scored (the tables state it beside a NIQE column).
+  results["evaluation"] = {{"niqe_model", resources.niqe_model_path.empty()
+                                              ? std::string("default")
+                                              : resources.niqe_model_path},
+                           {"niqe_block_size", resources.niqe.block_size}};
+  if (fs::path(resources.niqe_model_path).extension() == ".json") {
+    results["evaluation"]["niqe_model_info"] =
+        ReadJsonFile(resources.niqe_model_path).value("info", Json::object());
+  }
   WriteJsonFile(outcome.results_path, results);  // last, atomically
   outcome.results = results;
   return outcome;

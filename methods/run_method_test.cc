@@ -114,6 +114,38 @@ TEST(RunConfig, MethodsPresetsAndOverridesResolve) {
   EXPECT_THROW(ResolveRunConfig(typo), UserError);
 }
 
+// Evaluation settings appear in a config only when set, carry the model's sha256 (a refitted
+// model re-evaluates), and are checked with the key named.
+TEST(RunConfig, EvaluationSettingsAreOptionalCheckedAndHashed) {
+  const std::string scene = PlaneSceneDir("eval_config_scene", 0.0);
+  const Json plain = ResolveRunConfig(SmallRequest(scene, "/tmp/unused"));
+  EXPECT_FALSE(plain.contains("evaluation"));
+  const std::string model = testing::MakeTempDir("eval_config_model") + "/model.json";
+  WriteJsonFile(model, Json{{"info", {{"block_size", 32}}}});
+  RunRequest set = SmallRequest(scene, "/tmp/unused");
+  set.overrides = {"evaluation.niqe_model=" + model, "evaluation.niqe_block_size=32"};
+  const Json scored = ResolveRunConfig(set);
+  ASSERT_TRUE(scored.contains("evaluation"));
+  EXPECT_EQ(scored["evaluation"]["niqe_block_size"], 32);
+  EXPECT_EQ(scored["evaluation"]["niqe_model_sha256"], Sha256File(model));
+  EXPECT_NE(ConfigHash(scored), ConfigHash(plain));
+  WriteJsonFile(model, Json{{"info", {{"block_size", 32}, {"refit", true}}}});
+  EXPECT_NE(ConfigHash(ResolveRunConfig(set)), ConfigHash(scored));
+  for (const std::vector<std::string>& bad :
+       {std::vector<std::string>{"evaluation.niqe_block_size=7"},
+        std::vector<std::string>{"evaluation.niqe_model=/no/such/model.json"},
+        std::vector<std::string>{"evaluation.niqe_blocks=32"}}) {
+    RunRequest r = SmallRequest(scene, "/tmp/unused");
+    r.overrides = bad;
+    try {
+      ResolveRunConfig(r);
+      ADD_FAILURE() << bad[0] << " was accepted";
+    } catch (const UserError& e) {
+      EXPECT_NE(std::string(e.what()).find("evaluation.niqe_"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(RunMethod, WritesResultsLastAndSkipsDoneRuns) {
   const std::string scene = PlaneSceneDir("results_scene", 0.0);
   const std::string out = wsnerf::testing::MakeTempDir("results_run");

@@ -1,6 +1,7 @@
 wsnerf_library(wsnerf_metrics
   SOURCES
     arniqa.cc evaluate_renders.cc image_set.cc lpips.cc metric_registry.cc niqe.cc niqe_bundled_model.cc
+    niqe_ordering.cc
     onnx_nriqa.cc probe_quality.cc protocol.cc psnr.cc ssim.cc
   DEPS
     wsnerf_core ${OpenCV_LIBS} Eigen3::Eigen)
@@ -14,7 +15,8 @@ set_source_files_properties(niqe_bundled_model.cc PROPERTIES
 # Small, hand-checkable cases of every stage.
 wsnerf_test(wsnerf_metrics_test
   SOURCES
-    arniqa_test.cc evaluate_renders_test.cc lpips_test.cc niqe_test.cc onnx_nriqa_test.cc probe_quality_test.cc
+    arniqa_test.cc evaluate_renders_test.cc lpips_test.cc niqe_test.cc niqe_ordering_test.cc onnx_nriqa_test.cc
+    probe_quality_test.cc
     protocol_test.cc psnr_test.cc ssim_test.cc
   DEPS wsnerf_metrics
   LABELS unit)

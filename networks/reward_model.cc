@@ -9,8 +9,8 @@
 namespace wsnerf {
 namespace fs = std::filesystem;
 
-Json FitRewardNiqeModel(const std::vector<std::string>& training_scene_dirs,
-                        const std::string& out_path) {
+Json FitGeneratedNiqeModel(const std::vector<std::string>& training_scene_dirs,
+                           const std::string& out_path, const std::string& purpose) {
   std::vector<std::string> images;
   for (const std::string& scene : training_scene_dirs) {
     const fs::path sharp = fs::path(scene) / "images_test";
@@ -25,13 +25,20 @@ Json FitRewardNiqeModel(const std::vector<std::string>& training_scene_dirs,
   NiqeFitOptions options;
   options.block_size = kRewardNiqeBlockSize;
   const NiqeFitResult fit = FitNiqeModel(images, options);
-  const Json info = {{"purpose", "WS-NeRF reward (pooled -NIQE of probe renders)"},
+  const Json info = {{"purpose", purpose},
+                     {"fitted_on", "the sharp GT of the generator's training scenes"},
                      {"images", fit.images},
                      {"patches_total", fit.patches_total},
                      {"patches_kept", fit.patches_kept},
                      {"block_size", kRewardNiqeBlockSize}};
   WriteNiqeModelJson(out_path, fit.model, info);
   return info;
+}
+
+Json FitRewardNiqeModel(const std::vector<std::string>& training_scene_dirs,
+                        const std::string& out_path) {
+  return FitGeneratedNiqeModel(training_scene_dirs, out_path,
+                               "WS-NeRF reward (pooled -NIQE of probe renders)");
 }
 
 }  // namespace wsnerf

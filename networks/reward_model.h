@@ -16,8 +16,12 @@ namespace wsnerf {
 constexpr int kRewardNiqeBlockSize = 32;
 constexpr const char* kRewardNiqeModelFile = "niqe_reward_b32.json";
 
-// Fits the model on DATA/<split>/train/<scene>/images_test/*.png (every training scene) and
-// writes it atomically to out_path (JSON with the fit's counts); returns that record.
+// Fits a kRewardNiqeBlockSize model on DATA/<split>/train/<scene>/images_test/*.png (every
+// given training scene) and writes it atomically to out_path (JSON whose "info" holds
+// `purpose`, the fit's counts and "fitted_on"); returns that record.
+Json FitGeneratedNiqeModel(const std::vector<std::string>& training_scene_dirs,
+                           const std::string& out_path, const std::string& purpose);
+// The reward's model: FitGeneratedNiqeModel with its purpose.
 Json FitRewardNiqeModel(const std::vector<std::string>& training_scene_dirs,
                         const std::string& out_path);
 

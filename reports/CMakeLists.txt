@@ -25,7 +25,8 @@ wsnerf_embed_file(${CMAKE_CURRENT_SOURCE_DIR}/html/report.js kWsnerfReportJs
                   ${CMAKE_CURRENT_BINARY_DIR}/report_js_embedded.cc)
 
 wsnerf_library(wsnerf_reports
-  SOURCES matrix.cc matrix_progress.cc quick_job.cc regress.cc result_store.cc runner.cc
+  SOURCES matrix.cc matrix_progress.cc quick_job.cc real_split_niqe.cc regress.cc result_store.cc
+          runner.cc
           significance.cc tables.cc html_assets.cc html_charts.cc html_escape.cc html_images.cc
           html_report.cc html_tables.cc ${_wsnerf_embedded_cc}
   DEPS wsnerf_core wsnerf_methods wsnerf_networks wsnerf_datasets fmt::fmt

@@ -125,6 +125,7 @@ std::string SeedNoteHtml(const Table& table) {
   if (const std::string note = SignificanceNote(table); !note.empty())
     html += " " + HtmlEscape(note + " Hover a cell for its p-value.");
   if (const std::string note = NotRealNote(table); !note.empty()) html += " " + HtmlEscape(note);
+  if (const std::string note = ScoringNote(table); !note.empty()) html += " " + HtmlEscape(note);
   return html + "</p>";
 }
 

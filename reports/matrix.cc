@@ -92,6 +92,7 @@ MatrixSpec ParseMatrix(const Json& json, const std::string& source, const std::s
     d.Read("methods", &dataset.methods);
     std::string poses = PosesSourceName(dataset.poses);
     d.Read("poses", &poses);
+    d.Read("set", &dataset.overrides);
     d.Finish();
     dataset.poses = ParsePosesSource(poses, source + ".datasets[" + std::to_string(i) + "].poses");
     for (const std::string& method : dataset.methods) CheckMethodName(method);
@@ -150,6 +151,7 @@ Json MatrixToJson(const MatrixSpec& spec) {
     if (!d.scenes.empty()) dataset["scenes"] = d.scenes;
     if (!d.methods.empty()) dataset["methods"] = d.methods;
     if (d.poses != PosesSource::kGiven) dataset["poses"] = PosesSourceName(d.poses);
+    if (!d.overrides.empty()) dataset["set"] = d.overrides;
     j["datasets"].push_back(dataset);
   }
   if (!spec.method_overrides.empty()) {
@@ -204,6 +206,8 @@ std::vector<Job> ResolveJobs(const MatrixSpec& spec, const std::string& runs_roo
                          ("seed" + std::to_string(seed)))
                             .string();
           job.overrides = spec.overrides;
+          job.overrides.insert(job.overrides.end(), dataset.overrides.begin(),
+                               dataset.overrides.end());
           auto it = spec.method_overrides.find(method);
           if (it != spec.method_overrides.end())
             job.overrides.insert(job.overrides.end(), it->second.begin(), it->second.end());

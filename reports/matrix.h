@@ -29,6 +29,9 @@ struct MatrixDataset {
   std::vector<std::string> scenes;  // scene folder names; empty = every sub-folder of root
   std::vector<std::string> methods; // methods run on this dataset; empty = the matrix's methods
   PosesSource poses = PosesSource::kGiven;
+  // --set style, for every job on this dataset (after the matrix-wide ones, before the
+  // method's): e.g. the real-like split's NIQE model, "evaluation.niqe_model=...".
+  std::vector<std::string> overrides;
 };
 
 // Where an external method's official code lives (matrix key "external": {"external:<name>":

@@ -232,6 +232,28 @@ TEST_F(MatrixTest, DatasetPosesAreParsedValidatedRoundTrippedAndFrozen) {
   EXPECT_EQ(ParsePosesSource(PosesSourceName(PosesSource::kColmap), "x"), PosesSource::kColmap);
 }
 
+// A dataset's "set" reaches its jobs only, after the matrix-wide overrides and before the
+// method's; MatrixToJson keeps it (written only when given).
+TEST_F(MatrixTest, DatasetOverridesReachOnlyItsJobsInOrder) {
+  Json j = Valid();
+  j["datasets"].push_back({{"name", "real"}, {"root", "data/motion"},
+                           {"set", {"evaluation.niqe_block_size=32"}}});
+  const MatrixSpec spec = ParseMatrix(j, "m.json", dir_);
+  const Json written = MatrixToJson(spec);
+  EXPECT_FALSE(written["datasets"][0].contains("set"));
+  EXPECT_EQ(written["datasets"][1]["set"], Json({"evaluation.niqe_block_size=32"}));
+  EXPECT_EQ(MatrixToJson(ParseMatrix(written, "back.json", "")), written);
+  for (const Job& job : ResolveJobs(spec, dir_ + "/runs")) {
+    std::vector<std::string> expected = {"iterations=5"};
+    if (job.dataset == "real") expected.push_back("evaluation.niqe_block_size=32");
+    if (job.method == "bad-nerf") expected.push_back("iterations=7");
+    EXPECT_EQ(job.overrides, expected) << job.dataset << " " << job.method;
+  }
+  Json bad = Valid();
+  bad["datasets"][0]["set"] = "evaluation.niqe_block_size=32";
+  EXPECT_NE(ErrorOf(bad).find("set"), std::string::npos) << ErrorOf(bad);
+}
+
 // A dry run of a "poses": "colmap" dataset looks the cache up and runs nothing; scene folders
 // that cannot be read (here: empty) fail their jobs with the reason, and nothing is written.
 TEST_F(MatrixTest, DryRunOfColmapPosesRunsNothingAndNamesUnreadableScenes) {

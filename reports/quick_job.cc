@@ -13,6 +13,7 @@
 #include "methods/method_registry.h"
 #include "networks/deblur_training.h"
 #include "reports/html_report.h"
+#include "reports/real_split_niqe.h"
 #include "reports/runner.h"
 #include "reports/tables.h"
 
@@ -70,6 +71,26 @@ void GenerateData(const QuickJobOptions& options, const fs::path& data) {
   const GeneratorResult result = Generate(generator);
   std::printf("generated %zu scenes in %s; preview: %s\n", result.scenes.size(),
               FormatDuration(result.seconds).c_str(), result.preview_path.c_str());
+}
+
+RealSplitNiqe PrepareNiqe(const fs::path& data) {
+  Stage("niqe", "the real-like split's NIQE model, checked on the split's own views");
+  RealSplitNiqe niqe = PrepareRealSplitNiqe(data.string());
+  if (niqe.model_path.empty()) {
+    std::printf("no real-like split in %s: skipped\n", data.c_str());
+    return niqe;
+  }
+  auto line = [](const char* what, const Json& o) {
+    if (o.is_null()) return;
+    std::printf("%s: sharp GT below blurry input on %d/%d views (min margin %+.3f)\n", what,
+                o.value("sharp_below_blurry", 0), o.value("views", 0), o.value("min_margin", 0.0));
+  };
+  line("in-domain model, 32-px blocks (scores the table)", niqe.ordering);
+  line("official model, 96-px blocks (not used)", niqe.official_ordering);
+  if (!niqe.ordering.value("all_ordered", false))
+    std::printf("WARNING: the in-domain NIQE model does not order every real-like view; the "
+                "tables state the count\n");
+  return niqe;
 }
 
 // Returns the executors' folder, or "" when none were trained (not needed or not built).
@@ -150,8 +171,11 @@ bool GeneratedDataMatches(const std::string& data_dir, const std::string& preset
   const fs::path stamp = fs::path(data_dir) / "generator.json";
   if (!fs::exists(stamp)) return false;
   const Json j = ReadJsonFile(stamp.string());
+  // real_scale arrived with the real-like split's sharp views (DATA/real/sharp): older data
+  // lacks both and is generated again.
   return j.value("seed", uint64_t{0}) == data_seed && j.contains("preset") &&
-         j["preset"].is_object() && j["preset"].value("name", "") == preset;
+         j["preset"].is_object() && j["preset"].value("name", "") == preset &&
+         j["preset"].value("real_scale", 0) == GetGeneratorPreset(preset).real_scale;
 }
 
 QuickJobResult RunQuickJob(const QuickJobOptions& options) {
@@ -167,6 +191,7 @@ QuickJobResult RunQuickJob(const QuickJobOptions& options) {
   // Every method of the matrix runs or the job stops: a method that cannot run in this build is
   // an error naming it (FindMethod), never a silently shorter table.
   CheckMatrixMethodsRun(spec);
+  UseRealSplitNiqe(PrepareNiqe(root / "data"), &spec);
   const std::string executors = TrainExecutors(options, root, spec);
   if (!executors.empty()) UseExecutors(executors, &spec);
 

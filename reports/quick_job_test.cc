@@ -9,6 +9,7 @@
 #include "core/json_config.h"
 #include "core/testing.h"
 #include "methods/method_registry.h"
+#include "reports/real_split_niqe.h"
 
 namespace wsnerf {
 namespace {
@@ -109,10 +110,37 @@ TEST(QuickJobTest, ExecutorsReachEveryGuidedMethodIncludingDatasetOnlyOnes) {
   EXPECT_EQ(spec.method_overrides.count("bad-nerf"), 0u);
 }
 
+TEST(QuickJobTest, TheRealSplitScoresWithTheGivenNiqeModelUnlessItNamesOne) {
+  MatrixSpec spec = TwoDatasets();  // motion, defocus, real
+  MatrixDataset own = spec.datasets.back();
+  own.overrides = {"evaluation.niqe_model=/mine.json"};
+  spec.datasets.push_back(own);
+  RealSplitNiqe niqe;
+  niqe.model_path = "/data/niqe/real_split_b32.json";
+  niqe.block_size = 32;
+  UseRealSplitNiqe(niqe, &spec);
+  ASSERT_EQ(spec.datasets.size(), 4u);
+  EXPECT_TRUE(spec.datasets[0].overrides.empty());
+  EXPECT_TRUE(spec.datasets[1].overrides.empty());
+  EXPECT_EQ(spec.datasets[2].overrides,
+            (std::vector<std::string>{"evaluation.niqe_model=/data/niqe/real_split_b32.json",
+                                      "evaluation.niqe_block_size=32"}));
+  EXPECT_EQ(spec.datasets[3].overrides,
+            std::vector<std::string>{"evaluation.niqe_model=/mine.json"});
+  RealSplitNiqe none;  // data without a real-like split: nothing changes
+  MatrixSpec untouched = TwoDatasets();
+  UseRealSplitNiqe(none, &untouched);
+  EXPECT_TRUE(untouched.datasets[2].overrides.empty());
+}
+
 TEST(QuickJobTest, GeneratedDataIsKeptOnlyForTheSamePresetAndSeed) {
   const std::string dir = testing::MakeTempDir("quick_job_data");
   EXPECT_FALSE(GeneratedDataMatches(dir, "quick", 0));  // no generator.json
+  // Data from before the real-like split's sharp views (no real_scale) is generated again.
   WriteJsonFile(dir + "/generator.json", Json{{"seed", 3}, {"preset", {{"name", "quick"}}}});
+  EXPECT_FALSE(GeneratedDataMatches(dir, "quick", 3));
+  WriteJsonFile(dir + "/generator.json",
+                Json{{"seed", 3}, {"preset", {{"name", "quick"}, {"real_scale", 1}}}});
   EXPECT_TRUE(GeneratedDataMatches(dir, "quick", 3));
   EXPECT_FALSE(GeneratedDataMatches(dir, "quick", 0));
   EXPECT_FALSE(GeneratedDataMatches(dir, "tiny", 3));

@@ -11,9 +11,9 @@
 // The baseline's tolerances, from measured variation of these runs on the CI machine kind
 // (README, "Regression tracking"): runs at 1, 2 and 4 threads and repeated runs are
 // bit-identical, so the tolerances only have to absorb other platforms: float32 instead of bf16
-// matrix products moved PSNR by <= 0.014 dB, SSIM by <= 0.0006 and NIQE by 0.001 (psnr=0.1,
-// ssim=0.01 and niqe=0.05 leave margins of 7x, 16x and 50x); a second training seed moved PSNR
-// by <= 0.03 dB and NIQE by 0.24. The sharp-oracle gap was 1.21 dB (seed 0) and 1.25 dB (seed 1)
+// matrix products moved PSNR by <= 0.014 dB, SSIM by <= 0.0006 and the real split's NIQE (the
+// in-domain 32-px model) by 0.93 (psnr=0.1, ssim=0.01 and niqe=2 leave margins of 7x, 16x and
+// 2x); a second training seed moved PSNR by <= 0.03 dB. The sharp-oracle gap was 1.21 dB (seed 0) and 1.25 dB (seed 1)
 // against the 0.5 dB required. bad-nerf over nerf (600 iterations each, the trajectory rate of
 // the quick preset) was +0.25 dB / +0.041 SSIM here (seed 0), +0.09 dB / +0.023 at training
 // seed 1 and +0.07 dB / +0.010 on generator seed 1's scene: the requirement is a strict win in
@@ -65,10 +65,20 @@ TEST(RegressE2eTest, TinyMatrixMatchesTheCommittedBaseline) {
   EXPECT_GE(trace.damped_from, 120);
   EXPECT_GT(trace.damped_windows, 0);
   EXPECT_EQ(ReadJsonFile(ws + "/results.json")["weights"]["controller"]["final_damped"], true);
-  // The real split's NIQE is computed (shipped official model), ARNIQA stays absent.
+  // The real split's NIQE is computed with the in-domain 32-px model, which orders the split's
+  // sharp views below its blurry inputs on every view (measured on this data: 29/29, smallest
+  // margin +9.0; the official 96-px model: 0/29), and the table says so. ARNIQA stays absent.
   const Json real = ReadJsonFile(runs + "/real/scene000/nerf/seed0/results.json");
   EXPECT_TRUE(real["mean"]["niqe"].is_number()) << real["mean"];
   EXPECT_EQ(real["mean"]["arniqa"], "absent");
+  EXPECT_EQ(real["evaluation"]["niqe_block_size"], 32);
+  const Json ordering = real["evaluation"]["niqe_model_info"]["real_split_ordering"];
+  EXPECT_EQ(ordering["views"], 29);
+  EXPECT_EQ(ordering["sharp_below_blurry"], 29);
+  EXPECT_GT(ordering["min_margin"].get<double>(), 0.0);
+  const std::string table = testing::ReadText(dir + "/tables/table1.md");
+  EXPECT_NE(table.find("NIQE (Real): real_split_b32.json"), std::string::npos) << table;
+  EXPECT_NE(table.find("32-px blocks, sharp below blurry on 29/29"), std::string::npos) << table;
 
   // The command's other exits on the same runs (no training): a baseline 1 dB above nerf's
   // PSNR is a regression (1); bad tolerances and a missing baseline are user errors (2).

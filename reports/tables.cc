@@ -176,6 +176,41 @@ std::string NotRealNote(const Table& table) {
       kNotRealMark, rows);
 }
 
+std::string NiqeScoring(const Json& results) {
+  if (!results.contains("evaluation") || !results["evaluation"].is_object()) return "";
+  const Json& e = results["evaluation"];
+  const int block = e.value("niqe_block_size", 96);
+  const std::string model = e.value("niqe_model", std::string("default"));
+  std::string text = model == "default" ? std::string("official pristine model")
+                                        : fs::path(model).filename().string();
+  const Json info = e.value("niqe_model_info", Json::object());
+  if (info.contains("fitted_on")) text += " (fitted on " + info["fitted_on"].get<std::string>() + ")";
+  text += fmt::format(", {}-px blocks", block);
+  if (info.contains("real_split_ordering")) {
+    const Json& o = info["real_split_ordering"];
+    text += fmt::format(", sharp below blurry on {}/{} of the split's views",
+                        o.value("sharp_below_blurry", 0), o.value("views", 0));
+  }
+  return text;
+}
+
+std::string ScoringNote(const Table& table) {
+  const std::vector<std::string> flat = FlatMetrics(table.spec);
+  std::map<std::string, std::set<std::string>> by_column;
+  for (const auto& row : table.cells)
+    for (size_t c = 0; c < row.size() && c < flat.size(); ++c)
+      by_column[flat[c]].insert(row[c].scored_with.begin(), row[c].scored_with.end());
+  std::string note;
+  for (const auto& [column, ways] : by_column) {
+    if (ways.empty()) continue;
+    const std::string group = column.substr(0, column.find(':'));
+    const std::string metric = column.substr(column.find(':') + 1);
+    note += fmt::format("{}{} ({}): {}.", note.empty() ? "" : " ", ShortName(metric),
+                        GroupTitle(group), fmt::join(ways, "; "));
+  }
+  return note;
+}
+
 std::vector<std::string> PaperRowOrder(const Json& rows, const std::string& paper_key) {
   static const std::vector<std::string> kResults = {
       "Deblur-NeRF", "BAD-NeRF", "DP-NeRF", "ExBluRF", "PDRF-10", "Deblurring-3DGS", "BAGS",
@@ -261,7 +296,7 @@ Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records,
       // seed -> scene -> value
       std::map<uint64_t, std::map<std::string, double>> by_seed;
       bool absent = false;
-      std::set<std::string> not_real;
+      std::set<std::string> not_real, scored_with;
       for (const RunRecord& rec : records) {
         if (rec.method != table.rows[r] || DatasetGroup(rec.dataset) != group) continue;
         if (!rec.mean.contains(metric)) continue;
@@ -271,9 +306,13 @@ Table BuildTable(const TableSpec& spec, const std::vector<RunRecord>& records,
         }
         by_seed[rec.seed][rec.dataset + "/" + rec.scene] = rec.mean[metric].get<double>();
         not_real.merge(NotRealWeights(rec.results, metric));
+        if (metric == "niqe") {
+          if (const std::string how = NiqeScoring(rec.results); !how.empty()) scored_with.insert(how);
+        }
       }
       Cell& cell = table.cells[r][c];
       cell.not_real = std::move(not_real);
+      cell.scored_with = std::move(scored_with);
       for (const auto& [seed, scenes] : by_seed)
         for (const auto& [scene, v] : scenes)
           cell.samples[scene + "#" + std::to_string(seed)] = v;
@@ -351,6 +390,7 @@ std::string RenderMarkdown(const Table& table, const std::optional<Json>& paper)
                     scenes.empty() ? "-" : fmt::format("{}", fmt::join(scenes, ", ")));
   if (const std::string note = SignificanceNote(table); !note.empty()) md += "\n" + note + "\n";
   if (const std::string note = NotRealNote(table); !note.empty()) md += "\n" + note + "\n";
+  if (const std::string note = ScoringNote(table); !note.empty()) md += "\n" + note + "\n";
   if (const std::string failed = RenderFailuresMarkdown(table.failures); !failed.empty())
     md += "\n" + failed;
   if (paper && paper->contains(table.spec.paper_key)) {
@@ -423,6 +463,7 @@ std::string RenderLatex(const Table& table) {
   if (const std::string note = NotRealNote(table); !note.empty())
     tex += "% " + std::string(note).replace(0, std::string(kNotRealMark).size(), "$^\\ddagger$") +
            "\n";
+  if (const std::string note = ScoringNote(table); !note.empty()) tex += "% " + note + "\n";
   return tex;
 }
 

@@ -55,6 +55,9 @@ struct Cell {
   // absent"): weights that a method or this metric ran with at random init or without. A cell
   // with any is marked (NotRealMark) and the table's note names them.
   std::set<std::string> not_real;
+  // How a no-reference metric (NIQE) was scored: model and block size of the runs behind it
+  // (results.json "evaluation"), named by the table's note (ScoringNote).
+  std::set<std::string> scored_with;
   bool NotSignificant(double alpha = 0.05) const { return p_value && *p_value >= alpha; }
   bool Empty() const { return seeds == 0 && !absent; }
 };
@@ -80,6 +83,12 @@ std::string SignificanceNote(const Table& table);
 inline constexpr const char* kNotRealMark = "‡";
 std::string NotRealMark(const Cell& cell);
 std::string NotRealNote(const Table& table);
+// "NIQE (Real): <model>, <block>-px blocks[, sharp below blurry on k/n of the split's views]";
+// "" when no NIQE cell has a value.
+std::string ScoringNote(const Table& table);
+// A run's NIQE scoring as ScoringNote names it, from its results.json ("" for runs that predate
+// the "evaluation" record).
+std::string NiqeScoring(const Json& results);
 // What a run's results.json says was not real for `metric`'s value: every component of its
 // "weights" record that is "random-init" or "absent", except the weights of other metrics.
 std::set<std::string> NotRealWeights(const Json& results, const std::string& metric);

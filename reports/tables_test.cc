@@ -296,5 +296,37 @@ TEST(TablesTest, FailedJobsShowAsFailedWithTheirErrors) {
   std::filesystem::remove_all(dir);
 }
 
+// The NIQE column's note names the model and block size of the runs behind it (results.json
+// "evaluation"), with the ordering check when the model carries one; columns without NIQE and
+// runs without the record add nothing.
+TEST(TablesTest, TheNiqeColumnSaysWhichModelAndBlockSizeScoredIt) {
+  Json in_domain = {{"method", "nerf"}, {"dataset", "real"}, {"scene", "a"}, {"seed", uint64_t{0}},
+                    {"protocol", "real"}, {"mean", {{"niqe", 6.5}, {"arniqa", "absent"}}},
+                    {"evaluation",
+                     {{"niqe_model", "/d/niqe/real_split_b32.json"},
+                      {"niqe_block_size", 32},
+                      {"niqe_model_info",
+                       {{"fitted_on", "the sharp GT of the generator's training scenes"},
+                        {"real_split_ordering", {{"views", 29}, {"sharp_below_blurry", 28}}}}}}}};
+  Json official = in_domain;
+  official["method"] = "bad-nerf";
+  official["evaluation"] = {{"niqe_model", "default"}, {"niqe_block_size", 96}};
+  const std::vector<RunRecord> records = {ParseRunRecord(in_domain, "a/results.json"),
+                                          ParseRunRecord(official, "b/results.json"),
+                                          Record("nerf", "motion", "a", 0, 21)};
+  const Table table = BuildTable(TableOneSpec(), records);
+  const std::string note = ScoringNote(table);
+  EXPECT_NE(note.find("NIQE (Real): official pristine model, 96-px blocks; real_split_b32.json "
+                      "(fitted on the sharp GT of the generator's training scenes), 32-px blocks, "
+                      "sharp below blurry on 28/29 of the split's views."),
+            std::string::npos)
+      << note;
+  EXPECT_EQ(note.find("PSNR"), std::string::npos) << note;
+  EXPECT_NE(RenderMarkdown(table, std::nullopt).find(note), std::string::npos);
+  EXPECT_NE(RenderLatex(table).find("% " + note), std::string::npos);
+  EXPECT_EQ(NiqeScoring(Record("nerf", "motion", "a", 0, 21).results), "");
+  EXPECT_EQ(ScoringNote(BuildTable(TableOneSpec(), {Record("nerf", "motion", "a", 0, 21)})), "");
+}
+
 }  // namespace
 }  // namespace wsnerf
