@@ -117,13 +117,10 @@ TEST(WsnerfCliTest, MatrixProductsRunOnOpenBlasNotAtlas) {
 
 TEST(WsnerfCliTest, QuietsThreadPoolsUnlessTheUserChose) {
   Result r = wsnerf::testing::RunCommand(
-      "env -u OMP_WAIT_POLICY -u OPENBLAS_THREAD_TIMEOUT -u ONEDNN_PRIMITIVE_CACHE_CAPACITY "
-      "-u WSNERF_KEEP_ENV " +
+      "env -u OMP_WAIT_POLICY -u OPENBLAS_THREAD_TIMEOUT -u WSNERF_KEEP_ENV " +
       std::string(WSNERF_EXE) + " version");
   EXPECT_EQ(r.exit_code, 0);
-  EXPECT_NE(r.output.find("OMP_WAIT_POLICY=PASSIVE OPENBLAS_THREAD_TIMEOUT=4 "
-                          "ONEDNN_PRIMITIVE_CACHE_CAPACITY=128"),
-            std::string::npos)
+  EXPECT_NE(r.output.find("OMP_WAIT_POLICY=PASSIVE OPENBLAS_THREAD_TIMEOUT=4"), std::string::npos)
       << r.output;
   Result user = wsnerf::testing::RunCommand("env -u WSNERF_KEEP_ENV OMP_WAIT_POLICY=ACTIVE " +
                                             std::string(WSNERF_EXE) + " version");

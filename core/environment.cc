@@ -56,8 +56,7 @@ std::string ThreadPoolSettings() {
     const char* v = std::getenv(name);
     return std::string(name) + "=" + (v != nullptr ? v : "unset");
   };
-  return get("OMP_WAIT_POLICY") + " " + get("OPENBLAS_THREAD_TIMEOUT") + " " +
-         get("ONEDNN_PRIMITIVE_CACHE_CAPACITY");
+  return get("OMP_WAIT_POLICY") + " " + get("OPENBLAS_THREAD_TIMEOUT");
 }
 
 void KeepFreedMemoryInHeap() {
@@ -76,8 +75,7 @@ void ReexecWithQuietThreadPools(char** argv) {
   if (std::getenv("WSNERF_KEEP_ENV") != nullptr) return;
   bool changed = false;
   for (const auto& [name, value] : {std::pair<const char*, const char*>{"OMP_WAIT_POLICY", "PASSIVE"},
-                                    {"OPENBLAS_THREAD_TIMEOUT", "4"},
-                                    {"ONEDNN_PRIMITIVE_CACHE_CAPACITY", "128"}}) {
+                                    {"OPENBLAS_THREAD_TIMEOUT", "4"}}) {
     if (std::getenv(name) == nullptr) {
       setenv(name, value, 0);
       changed = true;

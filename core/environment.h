@@ -29,13 +29,8 @@ void KeepFreedMemoryInHeap();
 // their settings only when the libraries load, so when OMP_WAIT_POLICY or
 // OPENBLAS_THREAD_TIMEOUT is unset this sets them (PASSIVE, 4) and re-executes the program once
 // (Linux; a no-op elsewhere, when WSNERF_KEEP_ENV is set, or if exec fails).
-// ONEDNN_PRIMITIVE_CACHE_CAPACITY (default 1024) goes to 128 the same way: the bf16 matrix
-// products get a new oneDNN primitive for every new batch size, and once occupancy skipping
-// makes every step's size differ, the cache's 1024 entries held ~70 MB more at 1200 steps than
-// at 300 (sharp-oracle, tiny; fp32, which does not use oneDNN, stays flat).
 void ReexecWithQuietThreadPools(char** argv);
-// "OMP_WAIT_POLICY=... OPENBLAS_THREAD_TIMEOUT=... ONEDNN_PRIMITIVE_CACHE_CAPACITY=..." as this
-// process runs with.
+// "OMP_WAIT_POLICY=... OPENBLAS_THREAD_TIMEOUT=..." as this process runs with.
 std::string ThreadPoolSettings();
 // What main() and every benchmark call first: UseAllCores() and KeepFreedMemoryInHeap().
 void ConfigureProcess();
