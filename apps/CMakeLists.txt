@@ -16,7 +16,7 @@ foreach(entry ${WSNERF_COMMAND_LIBRARIES})
   endif()
 endforeach()
 add_executable(wsnerf main.cc commands.cc cli.cc ${WSNERF_COMMAND_SOURCES})
-target_link_libraries(wsnerf PRIVATE wsnerf_core CLI11::CLI11 ${OpenCV_LIBS} PkgConfig::JEMALLOC)
+target_link_libraries(wsnerf PRIVATE wsnerf_core CLI11::CLI11 ${OpenCV_LIBS})
 # Libraries of the other folders join as they are built.
 foreach(folder metrics datasets engine networks ws_nerf methods baselines_adapters reports)
   if(TARGET wsnerf_${folder})

@@ -12,17 +12,6 @@
 #include "core/environment.h"
 #include "core/error.h"
 
-// The program allocates through jemalloc (linked here, apps/CMakeLists.txt). glibc's heap, with
-// mmap and trimming off so that a step's gigabytes are not re-faulted (core/environment.cc),
-// fragmented once the occupancy grid made every step's sizes differ: bad-nerf on a tiny scene
-// peaked at 0.46 GB at 300 steps and 1.25 GB at 1200 (free heap bytes 187 -> 589 MB, in-use
-// 80 -> 103 MB). jemalloc's size classes reuse the freed blocks: 0.42 and 0.47 GB, the same
-// speed (50 vs 51 s at 300 steps) and bit-identical results. Its decay is off for the same
-// reason trimming is: memory freed at the end of a step is used again by the next one.
-extern "C" {
-const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1";
-}
-
 int main(int argc, char** argv) {
   using namespace wsnerf;
   ReexecWithQuietThreadPools(argv);

@@ -7,7 +7,6 @@ PACKAGES=(
   build-essential cmake pkg-config git
   libtorch-dev                # tensors, autograd, networks (CPU build of libtorch 1.13.1)
   libopenblas0-pthread        # makes libtorch's BLAS OpenBLAS instead of ATLAS (~4x faster GEMM)
-  libjemalloc-dev             # the wsnerf program's allocator: peak memory flat over long runs
   libopencv-dev               # image processing, resizing, demosaic, dnn (ONNX) for ARNIQA
   libopenimageio-dev          # image files: PNG/JPEG/BMP/TIFF/EXR
   colmap                      # pose preprocessing (the colmap program)

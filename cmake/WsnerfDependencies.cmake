@@ -28,9 +28,6 @@ pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 # Debian's OpenImageIOConfig.cmake references the command-line tools of openimageio-tools and
 # fails without them; the library itself is found through pkg-config.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
-# The wsnerf program's allocator (apps/main.cc): glibc's heap, with mmap and trimming off for
-# speed, fragmented as per-step sizes changed (bad-nerf's peak grew 2.7x from 300 to 1200 steps).
-pkg_check_modules(JEMALLOC REQUIRED IMPORTED_TARGET jemalloc)
 if(WSNERF_WITH_TESTS)
   find_package(GTest REQUIRED)
 endif()

@@ -96,17 +96,6 @@ void ConfigureProcess() {
   KeepFreedMemoryInHeap();
 }
 
-std::string AllocatorName() {
-  using Mallctl = int (*)(const char*, void*, size_t*, void*, size_t);
-  auto mallctl = reinterpret_cast<Mallctl>(dlsym(RTLD_DEFAULT, "mallctl"));
-  if (mallctl == nullptr) return "glibc";
-  const char* version = nullptr;
-  size_t size = sizeof(version);
-  if (mallctl("version", static_cast<void*>(&version), &size, nullptr, 0) != 0 || version == nullptr)
-    return "jemalloc";
-  return std::string("jemalloc ") + version;
-}
-
 Json EnvironmentJson(const std::string& device) {
   return Json{{"wsnerf_version", ProjectVersion()},
               {"git_commit", GitCommit()},
@@ -114,7 +103,6 @@ Json EnvironmentJson(const std::string& device) {
               {"blas", BlasLibrary()},
               {"threads", NumThreads()},
               {"thread_pools", ThreadPoolSettings()},
-              {"allocator", AllocatorName()},
               {"device", device}};
 }
 

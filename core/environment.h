@@ -7,10 +7,6 @@
 
 namespace wsnerf {
 
-// "jemalloc <version>" when the process allocates through jemalloc (the wsnerf program links
-// it, apps/main.cc), else "glibc" (test programs, other embedders).
-std::string AllocatorName();
-
 std::string ProjectVersion();
 std::string GitCommit();  // at build time; "-dirty" when tracked files differ, "unknown" outside git
 std::string LibtorchVersion();

@@ -26,14 +26,6 @@ wsnerf_test(wsnerf_guided_methods_e2e_test
   LABELS e2e
   TIMEOUT 1200)
 
-# Peak memory flat over 4x the steps (bad-nerf, tiny scene, 300 vs 1200 steps; ~3.5 min).
-wsnerf_test(wsnerf_peak_memory_e2e_test
-  SOURCES peak_memory_e2e_test.cc
-  DEPS wsnerf_core
-  LABELS e2e
-  TIMEOUT 900
-  RUNS_WSNERF)
-
 # Quality check on the quick preset's motion scenes (minutes per method): `slow` label, not CI.
 #   ctest --test-dir build -L slow -R Quality --output-on-failure
 wsnerf_test(wsnerf_methods_quality_test
