@@ -64,7 +64,9 @@ struct GeneratorPreset {
   double motion_blur_scale = 1.0;
   // The real-like split is rendered at real_scale x (width, height): it is scored only by
   // no-reference metrics, and the official NIQE model's 96-px blocks must be numerous enough for
-  // NIQE to rank the sharp views above the blurry ones (measured per preset in datasets/README).
+  // NIQE to rank the sharp views above the blurry ones. 1 in every preset: on tuning seeds
+  // 100-102 (and seeds 0, 1) no affordable scale made the official model order every view
+  // (datasets/README), so the main job uses an in-domain model instead; kept for studies.
   int real_scale = 1;
   void Check() const;
   // The preset a split is rendered with: real_scale applied to the real-like split.
