@@ -16,7 +16,7 @@ int RunAdapterCommand(int argc, char** argv) {
                "(export -> run -> import, skipping finished steps) | list (the known specs).\n"
                "The repository comes from --repo, else $WSNERF_REPO_<NAME> (e.g. "
                "WSNERF_REPO_DEBLUR_NERF), else the spec's default; Python from --python, else "
-               "$WSNERF_PYTHON_<NAME>, $WSNERF_PYTHON, python3",
+               "$WSNERF_PYTHON_<NAME>, $WSNERF_PYTHON, /usr/bin/python3 (else python3 on PATH)",
                argv[0]);
   std::string action;
   AdapterJob job;
@@ -47,8 +47,15 @@ int RunAdapterCommand(int argc, char** argv) {
     if (action == "list") {
       for (const std::string& name : ListAdapterSpecs(job.specs_dir)) {
         const AdapterSpec spec = FindAdapterSpec(name, job.specs_dir);
-        std::printf("external:%-16s %-7s %-13s %s\n", name.c_str(), AdapterLayoutName(spec.layout).c_str(),
-                    spec.title.c_str(), spec.repository.c_str());
+        const char* cpu = spec.cpu == AdapterSpec::Cpu::kRuns        ? "cpu"
+                          : spec.cpu == AdapterSpec::Cpu::kNeedsCuda ? "no-cpu"
+                                                                     : "?";
+        std::printf("external:%-16s %-12s %-6s %-15s %s\n", name.c_str(),
+                    AdapterLayoutName(spec.layout).c_str(), cpu, spec.title.c_str(),
+                    spec.repository.c_str());
+        if (!spec.cpu_note.empty())
+          std::printf("  %s %s\n", spec.cpu == AdapterSpec::Cpu::kRuns ? "on a CPU:" : "not on a CPU:",
+                      spec.cpu_note.c_str());
       }
       return kExitOk;
     }

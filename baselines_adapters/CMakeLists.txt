@@ -20,3 +20,18 @@ wsnerf_test(wsnerf_baselines_adapters_e2e_test
   LABELS e2e
   TIMEOUT 300
   RUNS_WSNERF)
+
+# cpu_shim.py's checks before it runs anything (python3 only).
+wsnerf_test(wsnerf_cpu_shim_test
+  SOURCES cpu_shim_test.cc
+  DEPS wsnerf_core
+  LABELS e2e)
+
+# The official Deblur-NeRF and BAD-NeRF programs through the shim and the adapter (label
+# external: Debian's python3-torch, the repositories in $WSNERF_REPO_<NAME>, minutes of CPU).
+wsnerf_test(wsnerf_official_code_external_test
+  SOURCES official_code_external_test.cc
+  DEPS wsnerf_core
+  LABELS external
+  TIMEOUT 3600
+  RUNS_WSNERF)

@@ -218,10 +218,14 @@ std::string ResolvePython(const AdapterJob& job, const AdapterSpec& spec) {
     const std::string v = GetEnv(var);
     if (!v.empty()) return v;
   }
+  // Debian's interpreter sees Debian's python3-* packages; a python3 earlier on PATH (pyenv, a
+  // virtual environment) may not.
+  std::error_code ec;
+  if (fs::exists("/usr/bin/python3", ec)) return "/usr/bin/python3";
   return "python3";
 }
 
-// Built-in placeholders plus the variables (whose values may use the built-ins).
+// Built-in placeholders plus the variables (whose values may use the built-ins and each other).
 std::map<std::string, std::string> TemplateValues(const AdapterJob& job, const Resolved& r,
                                                   const std::string& repo, const std::string& python,
                                                   const std::string& out_folder, int hold) {
@@ -237,9 +241,15 @@ std::map<std::string, std::string> TemplateValues(const AdapterJob& job, const R
       {"dataset", r.config["dataset"].get<std::string>()},
       {"seed", std::to_string(job.seed)},
       {"hold", std::to_string(hold)}};
-  const std::map<std::string, std::string> builtins = values;
+  // Two passes: a variable may name another variable ("testset_every": "{iterations}"), whose
+  // value may in turn use the built-ins.
+  std::map<std::string, std::string> first = values;
+  for (const auto& [k, v] : r.variables) first.emplace(k, v);
+  std::map<std::string, std::string> once = values;
   for (const auto& [k, v] : r.variables)
-    values[k] = FillTemplate(v, builtins, false, r.spec.path + ": variables." + k);
+    once[k] = FillTemplate(v, first, false, r.spec.path + ": variables." + k);
+  for (const auto& [k, v] : r.variables)
+    values[k] = FillTemplate(once[k], once, false, r.spec.path + ": variables." + k);
   return values;
 }
 
@@ -343,10 +353,14 @@ ImportedRenders CopyRenders(const AdapterJob& job, const Resolved& r, const Scen
 // results.json's "external" record: which official code made the renders, and how.
 Json ExternalRecord(const Resolved& r, const Json& run, const ExportManifest& manifest,
                     const ImportedRenders& renders, const std::string& render_dir,
-                    const std::string& log) {
+                    const std::string& log, const std::string& shim_record) {
   Json placeholders = Json::array();
   for (const ExportedView& e : manifest.views)
     if (e.placeholder) placeholders.push_back(e.name);
+  // cpu_shim.py's record (what it patched, versions, exit status) when the command used it.
+  Json shim = nullptr;
+  std::error_code ec;
+  if (fs::is_regular_file(shim_record, ec)) shim = ReadJsonFile(shim_record);
   return {{"adapter", r.spec.name},
           {"title", r.spec.title},
           {"paper", r.spec.paper},
@@ -356,6 +370,9 @@ Json ExternalRecord(const Resolved& r, const Json& run, const ExportManifest& ma
           {"python", run["python"]},
           {"commands", run["commands"]},
           {"exit_codes", run["exit_codes"]},
+          {"seconds", run.value("seconds", 0.0)},
+          {"variables", r.config["variables"]},
+          {"shim", shim},
           {"log", log},
           {"spec", {{"file", r.spec.path}, {"sha256", r.spec.sha256}}},
           {"render_dir", render_dir},
@@ -393,7 +410,8 @@ Json ResultsJson(const AdapterJob& job, const Resolved& r, const Json& run,
       {"poses", ReadPosesRecord(r.config["scene_dir"].get<std::string>())},  // as `wsnerf train`
       {"sha256", {{"renders", evaluation.render_sha256}, {"gt", evaluation.gt_sha256}}},
       {"renders_dir", "renders/test"},
-      {"external", ExternalRecord(r, run, manifest, renders, render_dir, log)}};
+      {"external", ExternalRecord(r, run, manifest, renders, render_dir, log,
+                                  (fs::path(ExternalDir(job.out_dir)) / "output" / "cpu_shim.json").string())}};
 }
 
 }  // namespace
@@ -532,9 +550,11 @@ Json AdapterImport(const AdapterJob& job) {
   const Json run = ReadFinishedRun(job, r);
   const ImportContext context{"adapter '" + r.spec.name + "'", LogPath(job.out_dir),
                               CommandList(run.at("commands").get<std::vector<std::string>>())};
+  // The output as it lies now in this run directory (run.json's path is where it was made: a
+  // run directory may have moved since).
+  const std::string output = (fs::path(ExternalDir(job.out_dir)) / "output").string();
   const auto values = TemplateValues(job, r, run["repository"]["path"].get<std::string>(),
-                                     run["python"].get<std::string>(),
-                                     run["output"].get<std::string>(), manifest.hold);
+                                     run["python"].get<std::string>(), output, manifest.hold);
   const std::string render_dir = FindRenderDir(r, values, context);
   const Scene scene = ReadScene(r.config["scene_dir"].get<std::string>());
   WSNERF_USER_CHECK(scene.views.size() == manifest.views.size(), context.who,

@@ -13,7 +13,8 @@
 //
 // Where the repository and the Python interpreter come from (first that is set):
 //   repository  --repo, $WSNERF_REPO_<NAME>, the spec's default_repo
-//   python      --python, $WSNERF_PYTHON_<NAME>, $WSNERF_PYTHON, "python3"
+//   python      --python, $WSNERF_PYTHON_<NAME>, $WSNERF_PYTHON, /usr/bin/python3 (Debian's, which sees
+//               the python3-* packages), "python3" on PATH where there is none
 // <NAME> is the adapter name upper-cased with '-' as '_' (WSNERF_REPO_DEBLUR_NERF).
 // Errors a user can fix (no repository, a failing step, missing renders) are UserErrors (exit 2)
 // that name the method, the command and the log.

@@ -66,6 +66,17 @@ AdapterSpec ReadAdapterSpec(const std::string& path) {
   r.Read("checked_commit", &spec.checked_commit);
   r.Read("default_repo", &spec.default_repo);
   r.Read("environment", &spec.environment);
+  if (j.contains("cpu")) {
+    WSNERF_FILE_CHECK(j["cpu"].is_object(), path,
+                      "'cpu' must be an object {\"runs\": true, \"how\": ...} or {\"runs\": false, \"why\": ...}");
+    JsonObjectReader cpu(j["cpu"], path + ": cpu");
+    bool runs = false;
+    cpu.Require("runs", &runs);
+    cpu.Require(runs ? "how" : "why", &spec.cpu_note);
+    cpu.Finish();
+    spec.cpu = runs ? AdapterSpec::Cpu::kRuns : AdapterSpec::Cpu::kNeedsCuda;
+  }
+  r.Skip("cpu");
   std::string layout;
   r.Require("layout", &layout);
   try {

@@ -7,7 +7,8 @@
 // Command, config and render templates use {placeholders}:
 //   built in  {repo} {python} {data} {out} {config} {adapters} {scene} {dataset} {seed} {hold}
 //   variables the spec's "variables" (defaults) and --set key=value (a variable's value may use
-//             the built-in placeholders, e.g. "ddrf_scene": "wsnerf_{scene}")
+//             the built-in placeholders and the other variables, e.g. "ddrf_scene": "wsnerf_{scene}",
+//             "testset_every": "{iterations}")
 // In a command each value is substituted shell-quoted; {name!raw} substitutes it verbatim (for a
 // variable holding several arguments). In config lines and render patterns values are verbatim.
 // Render file names use {index:0Nd} (the view's index in the scene's sorted order: the LLFF and
@@ -44,6 +45,10 @@ struct AdapterSpec {
   std::string checked_commit;     // commit whose loader this spec was checked against ("" = none)
   std::string default_repo;       // default --repo (a template; "" = must be given)
   std::string environment;        // how to make the Python environment (text)
+  // Whether the official program runs on a machine without CUDA ("cpu": {"runs", "how"|"why"}):
+  // how (baselines_adapters/cpu_shim.py and what it measured) or why not (file:line).
+  enum class Cpu { kUnknown, kRuns, kNeedsCuda } cpu = Cpu::kUnknown;
+  std::string cpu_note;
   AdapterLayout layout = AdapterLayout::kLlff;
   std::vector<std::string> loader;  // facts about the official loader the layout follows
   std::map<std::string, std::string> variables;  // defaults of the template variables

@@ -107,14 +107,18 @@ TEST_F(AdapterE2eTest, MissingRepositoryFailingCommandAndMissingRendersNameComma
   if (testing::RunCommand("python3 --version").exit_code != 0) GTEST_SKIP() << "no python3";
   // No repository: export works, run names the method, the clone URL, the command and the log.
   const std::string dn = *dir_ + "/err/deblur-nerf";
-  auto r = Wsnerf("adapter export --method deblur-nerf --scene " + Scene() + " --out " + dn);
+  // A variable that names another: the test-set render step follows --set iterations.
+  auto r = Wsnerf("adapter export --method deblur-nerf --scene " + Scene() + " --out " + dn +
+                  " --set iterations=2400");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(fs::exists(dn + "/export/data/poses_bounds.npy"));
   r = Wsnerf("adapter run --method deblur-nerf --scene " + Scene() + " --out " + dn +
-             " --repo " + *dir_ + "/no-such-checkout");
+             " --repo " + *dir_ + "/no-such-checkout --set iterations=2400");
   EXPECT_EQ(r.exit_code, 2) << r.output;
   for (const char* part : {"adapter 'deblur-nerf'", "does not exist", "github.com/limacv/Deblur-NeRF",
-                           "command: ", "run_nerf.py --config", "log: ", "external/log.txt"})
+                           "command: ", "cpu_shim.py --device cpu", "--require torch=python3-torch",
+                           "run_nerf.py --config", "--N_iters 2400 --i_testset 2400", "log: ",
+                           "external/log.txt"})
     EXPECT_TRUE(Has(r.output, part)) << part << "\n" << r.output;
   // A failing command: its status, the command and the log (with its last lines).
   const std::string fail = *dir_ + "/err/fail";

@@ -124,7 +124,17 @@ TEST(AdapterSpecTest, EverySpecParsesAndCarriesItsPaperNumbers) {
     EXPECT_EQ(spec.name, name);
     EXPECT_FALSE(spec.loader.empty()) << name;
     EXPECT_FALSE(spec.environment.empty()) << name;
+    // Whether it runs without CUDA is stated, with the file:line reasons when it does not.
+    EXPECT_NE(spec.cpu, AdapterSpec::Cpu::kUnknown) << name;
+    EXPECT_FALSE(spec.cpu_note.empty()) << name;
     if (name == "standin") continue;
+    const bool cpu = name == "deblur-nerf" || name == "bad-nerf";
+    EXPECT_EQ(spec.cpu == AdapterSpec::Cpu::kRuns, cpu) << name;
+    if (cpu) {
+      EXPECT_NE(spec.command[0].find("cpu_shim.py --device {device}"), std::string::npos) << name;
+    } else {
+      EXPECT_NE(spec.cpu_note.find(".py:"), std::string::npos) << name << ": " << spec.cpu_note;
+    }
     EXPECT_EQ(spec.repository.rfind("https://github.com/", 0), 0u) << name;
     EXPECT_EQ(spec.checked_commit.size(), 40u) << name;
     ASSERT_TRUE(paper["table_results"].contains(spec.paper_row)) << name << ": " << spec.paper_row;

@@ -1,7 +1,18 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages wsnerf needs. Idempotent: does nothing when all are present.
 # Run as root (apt). Nothing besides Debian packages is ever downloaded.
+#   bash ci/install_deps.sh              what wsnerf builds, tests and runs with
+#   bash ci/install_deps.sh --external   also the official Deblur-NeRF / BAD-NeRF programs' Python
+#                                        packages (wsnerf adapter; baselines_adapters/cpu_shim.py)
 set -euo pipefail
+
+external=0
+for arg in "$@"; do
+  case "$arg" in
+    --external) external=1 ;;
+    *) echo "install_deps: unknown option '$arg' (known: --external)" >&2; exit 2 ;;
+  esac
+done
 
 PACKAGES=(
   build-essential cmake pkg-config git
@@ -25,6 +36,14 @@ PACKAGES=(
   chromium                    # headless browser: the e2e test opens the HTML report (`wsnerf report`)
   slurm-wlm munge             # a real single-node Slurm for the e2e test of `bench --slurm` (label slurm)
 )
+# Debian's own builds of what the official programs import, run by /usr/bin/python3 (no PyPI):
+# see baselines_adapters/README.md. tensorboardX and the LPIPS AlexNet trunk have no Debian
+# package; cpu_shim.py stands in for both.
+EXTERNAL_PACKAGES=(
+  python3 python3-torch python3-torchvision python3-numpy python3-opencv python3-imageio
+  python3-skimage python3-configargparse python3-tqdm python3-matplotlib
+)
+if [ "$external" -eq 1 ]; then PACKAGES+=("${EXTERNAL_PACKAGES[@]}"); fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do

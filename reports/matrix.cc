@@ -29,6 +29,11 @@ void CheckMethodName(const std::string& method) {
 
 }  // namespace
 
+const std::vector<uint64_t>& MatrixSpec::SeedsOf(const std::string& method) const {
+  auto it = method_seeds.find(method);
+  return it == method_seeds.end() ? seeds : it->second;
+}
+
 PosesSource ParsePosesSource(const std::string& name, const std::string& context) {
   return ParseEnum<PosesSource>(name, context);
 }
@@ -51,6 +56,11 @@ void MatrixSpec::Check() const {
                       "matrix '", name, "': method_overrides names '", method,
                       "', which is not in methods");
   }
+  for (const auto& [method, list] : method_seeds) {
+    WSNERF_USER_CHECK(std::find(methods.begin(), methods.end(), method) != methods.end(),
+                      "matrix '", name, "': method_seeds names '", method, "', which is not in methods");
+    WSNERF_USER_CHECK(!list.empty(), "matrix '", name, "': method_seeds of '", method, "' is empty");
+  }
   for (const auto& [method, options] : external) {
     (void)options;
     WSNERF_USER_CHECK(IsExternalMethod(method), "matrix '", name, "': external names '", method,
@@ -71,14 +81,22 @@ MatrixSpec ParseMatrix(const Json& json, const std::string& source, const std::s
   reader.Read("methods", &spec.methods);
   reader.Read("overrides", &spec.overrides);
   reader.Read("protocol", &spec.protocol);
-  if (reader.Has("seeds")) {
+  const auto read_seeds = [&](JsonObjectReader& from, const std::string& key, const std::string& where) {
     std::vector<int> seeds;
-    reader.Read("seeds", &seeds);
-    spec.seeds.clear();
+    from.Read(key, &seeds);
+    std::vector<uint64_t> out;
     for (int s : seeds) {
-      WSNERF_USER_CHECK(s >= 0, source, ".seeds: seeds must be >= 0");
-      spec.seeds.push_back(static_cast<uint64_t>(s));
+      WSNERF_USER_CHECK(s >= 0, where, ": seeds must be >= 0");
+      out.push_back(static_cast<uint64_t>(s));
     }
+    return out;
+  };
+  if (reader.Has("seeds")) spec.seeds = read_seeds(reader, "seeds", source + ".seeds");
+  if (json.contains("method_seeds")) {
+    reader.Skip("method_seeds");
+    JsonObjectReader m(json["method_seeds"], source + ".method_seeds");
+    for (auto it = json["method_seeds"].begin(); it != json["method_seeds"].end(); ++it)
+      spec.method_seeds[it.key()] = read_seeds(m, it.key(), source + ".method_seeds." + it.key());
   }
   WSNERF_USER_CHECK(json.contains("datasets") && json["datasets"].is_array(), source,
                     ".datasets: expected an array of {name, root, scenes}");
@@ -158,6 +176,10 @@ Json MatrixToJson(const MatrixSpec& spec) {
     j["method_overrides"] = Json::object();
     for (const auto& [method, list] : spec.method_overrides) j["method_overrides"][method] = list;
   }
+  if (!spec.method_seeds.empty()) {
+    j["method_seeds"] = Json::object();
+    for (const auto& [method, list] : spec.method_seeds) j["method_seeds"][method] = list;
+  }
   if (!spec.external.empty()) {
     j["external"] = Json::object();
     for (const auto& [method, o] : spec.external) {
@@ -190,7 +212,7 @@ std::vector<Job> ResolveJobs(const MatrixSpec& spec, const std::string& runs_roo
       WSNERF_FILE_CHECK(fs::is_directory(scene_dir, ec), scene_dir.string(),
                         "scene folder does not exist");
       for (const std::string& method : dataset.methods.empty() ? spec.methods : dataset.methods) {
-        for (uint64_t seed : spec.seeds) {
+        for (uint64_t seed : spec.SeedsOf(method)) {
           Job job;
           job.dataset = dataset.name;
           job.scene = scene;

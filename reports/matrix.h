@@ -55,6 +55,10 @@ struct MatrixSpec {
   std::vector<uint64_t> seeds = {0};
   std::vector<std::string> overrides;                // --set style, for every job
   std::map<std::string, std::vector<std::string>> method_overrides;  // per method
+  // Per method: these seeds instead of `seeds` (an official program that takes an hour per run
+  // beside native methods that take a minute).
+  std::map<std::string, std::vector<uint64_t>> method_seeds;
+  const std::vector<uint64_t>& SeedsOf(const std::string& method) const;
   std::string protocol = "auto";
   // Methods named "external:<name>" run the official code of <name> through
   // baselines_adapters/ (export -> run -> import); their options, keyed by that method name.

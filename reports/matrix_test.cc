@@ -182,6 +182,40 @@ TEST_F(MatrixTest, SlurmTasksResolveTheSameJobsFromAnotherWorkingDirectory) {
   EXPECT_NE(array.find("#SBATCH --array=0-7%16"), std::string::npos) << array;
 }
 
+// "method_seeds": an expensive method runs fewer seeds than the matrix's; checked, round-tripped.
+TEST_F(MatrixTest, MethodSeedsReplaceTheMatrixSeedsForThatMethodOnly) {
+  Json j = Valid();
+  j["method_seeds"] = {{"bad-nerf", {3}}};
+  const MatrixSpec spec = ParseMatrix(j, "m.json", dir_);
+  const std::vector<Job> jobs = ResolveJobs(spec, dir_ + "/runs");
+  ASSERT_EQ(jobs.size(), 2u * (2u + 1u));  // scenes x (nerf's 2 seeds + bad-nerf's 1)
+  std::vector<std::string> bad;
+  for (const Job& job : jobs)
+    if (job.method == "bad-nerf") bad.push_back(job.run_dir);
+  EXPECT_EQ(bad, (std::vector<std::string>{dir_ + "/runs/m/motion/scene000/bad-nerf/seed3",
+                                           dir_ + "/runs/m/motion/scene001/bad-nerf/seed3"}));
+  EXPECT_EQ(ParseMatrix(MatrixToJson(spec), "back.json", "/x").method_seeds.at("bad-nerf"),
+            (std::vector<uint64_t>{3}));
+  j["method_seeds"] = {{"sharp-oracle", {0}}};
+  EXPECT_NE(ErrorOf(j).find("method_seeds names 'sharp-oracle', which is not in methods"), std::string::npos)
+      << ErrorOf(j);
+  j["method_seeds"] = {{"nerf", Json::array()}};
+  EXPECT_NE(ErrorOf(j).find("method_seeds of 'nerf' is empty"), std::string::npos) << ErrorOf(j);
+  j["method_seeds"] = {{"nerf", {-2}}};
+  EXPECT_NE(ErrorOf(j).find("method_seeds.nerf: seeds must be >= 0"), std::string::npos) << ErrorOf(j);
+}
+
+TEST_F(MatrixTest, OfficialCpuMatrixRunsEachOfficialProgramOnceBesideThreeNativeSeeds) {
+  const MatrixSpec spec =
+      ReadMatrixFile(std::string(WSNERF_SOURCE_DIR) + "/configs/matrices/official_cpu.json", "/x");
+  EXPECT_EQ(spec.seeds, (std::vector<uint64_t>{0, 1, 2}));
+  for (const char* m : {"external:deblur-nerf", "external:bad-nerf"}) {
+    EXPECT_EQ(spec.SeedsOf(m), (std::vector<uint64_t>{0})) << m;
+    EXPECT_FALSE(spec.method_overrides.at(m).empty()) << m;
+  }
+  EXPECT_EQ(spec.SeedsOf("deblur-nerf"), spec.seeds);
+}
+
 TEST_F(MatrixTest, MatrixJsonRoundTrips) {
   MatrixSpec spec = ParseMatrix(Valid(), "m.json", dir_);
   spec.datasets[0].methods = {"nerf"};
