@@ -13,6 +13,7 @@
 
 #include "core/atomic_file.h"
 #include "core/json_config.h"
+#include "baselines_adapters/tiny_scene_test_fixture.h"
 #include "core/testing.h"
 
 namespace wsnerf {
@@ -20,22 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 
 using testing::Wsnerf;
-class AdapterE2eTest : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    dir_ = new std::string(testing::MakeTempDir("adapter_e2e"));
-    const auto r = Wsnerf("generate --preset tiny --split motion --train-scenes 0 --no-preview --quiet --out " +
-                          *dir_ + "/data");
-    ASSERT_EQ(r.exit_code, 0) << r.output;
-  }
-  static void TearDownTestSuite() {
-    fs::remove_all(*dir_);
-    delete dir_;
-  }
-  static std::string Scene() { return *dir_ + "/data/motion/test/scene000"; }
-  static std::string* dir_;
-};
-std::string* AdapterE2eTest::dir_ = nullptr;
+using AdapterE2eTest = TinyMotionSceneTest;
 
 bool Has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 

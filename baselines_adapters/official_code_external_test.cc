@@ -19,6 +19,7 @@
 
 #include "core/atomic_file.h"
 #include "core/json_config.h"
+#include "baselines_adapters/tiny_scene_test_fixture.h"
 #include "core/testing.h"
 
 namespace wsnerf {
@@ -33,21 +34,8 @@ bool DebianTorch() {
   return testing::RunCommand(std::string(kPython) + " -c 'import torch'").exit_code == 0;
 }
 
-class OfficialCodeTest : public ::testing::Test {
+class OfficialCodeTest : public TinyMotionSceneTest {
  protected:
-  static void SetUpTestSuite() {
-    dir_ = new std::string(testing::MakeTempDir("official_code"));
-    const auto r = Wsnerf("generate --preset tiny --split motion --train-scenes 0 --no-preview --quiet --out " +
-                          *dir_ + "/data");
-    ASSERT_EQ(r.exit_code, 0) << r.output;
-  }
-  static void TearDownTestSuite() {
-    fs::remove_all(*dir_);
-    delete dir_;
-  }
-  static std::string Scene() { return *dir_ + "/data/motion/test/scene000"; }
-  static std::string* dir_;
-
   // `wsnerf adapter all` of the official program in $env_var with short-run settings; the
   // results.json it wrote.
   static Json RunOfficial(const std::string& method, const char* env_var, const std::string& sets) {
@@ -76,7 +64,6 @@ class OfficialCodeTest : public ::testing::Test {
                     "| external:" + method + " |"));
   }
 };
-std::string* OfficialCodeTest::dir_ = nullptr;
 
 TEST_F(OfficialCodeTest, ShimRunsACudaProgramOnTheCpu) {
   if (!DebianTorch()) GTEST_SKIP() << kPython << " has no torch (bash ci/install_deps.sh --external)";
