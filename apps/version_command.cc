@@ -61,6 +61,9 @@ int RunVersionCommand(int argc, char** argv) {
     std::printf("  colmap       %s\n", colmap.empty() ? "not found on PATH" : colmap.c_str());
     std::printf("  threads      %d\n", NumThreads());
     std::printf("  pools        %s\n", ThreadPoolSettings().c_str());
+    std::printf("  CPU tensors  %s\n", CpuAllocatorJson().at("name").get<std::string>() == "cache"
+                                          ? "cache (>= 1 MB; WSNERF_CPU_ALLOCATOR=default: glibc)"
+                                          : "default (glibc's heap)");
     std::printf("  device       cpu\n");
     std::printf("  MLP matmuls  auto -> %s (cpu native bf16 %s, oneDNN %s)\n",
                 info["precision"]["resolved"].get<std::string>().c_str(),

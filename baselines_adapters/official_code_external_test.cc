@@ -19,7 +19,7 @@
 
 #include "core/atomic_file.h"
 #include "core/json_config.h"
-#include "baselines_adapters/tiny_scene_test_fixture.h"
+#include "datasets/tiny_scene_test_fixture.h"
 #include "core/testing.h"
 
 namespace wsnerf {

@@ -2,7 +2,7 @@
 find_package(ZLIB REQUIRED)
 wsnerf_library(wsnerf_core
   SOURCES
-    atomic_file.cc camera.cc environment.cc image.cc image_io.cc json_config.cc logging.cc
+    atomic_file.cc caching_cpu_allocator.cc camera.cc environment.cc image.cc image_io.cc json_config.cc logging.cc
     mat_file.cc npy.cc process.cc progress.cc safetensors.cc scene.cc seed.cc sha256.cc weights.cc
     run_folder.cc
     telemetry_file.cc
@@ -32,6 +32,12 @@ wsnerf_test(wsnerf_core_test
     sha256_test.cc
     run_folder_test.cc
     telemetry_file_test.cc
+  DEPS wsnerf_core
+  LABELS unit)
+
+# Its own program: the allocator is installed once per process (with a small cap for the test).
+wsnerf_test(wsnerf_caching_cpu_allocator_test
+  SOURCES caching_cpu_allocator_test.cc
   DEPS wsnerf_core
   LABELS unit)
 

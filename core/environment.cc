@@ -16,6 +16,9 @@
 #include <unistd.h>
 #endif
 
+#include "core/caching_cpu_allocator.h"
+#include "core/error.h"
+
 #ifndef WSNERF_VERSION
 #define WSNERF_VERSION "unknown"
 #endif
@@ -56,7 +59,8 @@ std::string ThreadPoolSettings() {
     const char* v = std::getenv(name);
     return std::string(name) + "=" + (v != nullptr ? v : "unset");
   };
-  return get("OMP_WAIT_POLICY") + " " + get("OPENBLAS_THREAD_TIMEOUT");
+  return get("OMP_WAIT_POLICY") + " " + get("OPENBLAS_THREAD_TIMEOUT") + " " +
+         get("ONEDNN_PRIMITIVE_CACHE_CAPACITY");
 }
 
 void KeepFreedMemoryInHeap() {
@@ -91,9 +95,36 @@ void ReexecWithQuietThreadPools(char** argv) {
 #endif
 }
 
+void UseCachingCpuAllocator() {
+  const char* choice = std::getenv("WSNERF_CPU_ALLOCATOR");
+  const std::string name = choice != nullptr ? choice : "cache";
+  WSNERF_USER_CHECK(name == "cache" || name == "default", "WSNERF_CPU_ALLOCATOR=", name,
+                    ": expected 'cache' (the default) or 'default' (libtorch's, glibc's heap)");
+  if (name == "cache") InstallCachingCpuAllocator();
+}
+
+Json CpuAllocatorJson() {
+  if (!CachingCpuAllocatorInstalled()) return {{"name", "default"}};
+  const CachingCpuAllocatorStats s = GetCachingCpuAllocatorStats();
+  return {{"name", "cache"},
+          {"peak_bytes", s.peak_bytes},
+          {"live_bytes", s.live_bytes},
+          {"cached_bytes", s.cached_bytes},
+          {"mapped_blocks", s.mapped_blocks},
+          {"reused_blocks", s.reused_blocks},
+          {"unmapped_blocks", s.unmapped_blocks}};
+}
+
+void CapOneDnnPrimitiveCache() {
+  // oneDNN reads it when it creates its first primitive, so setting it here is early enough.
+  setenv("ONEDNN_PRIMITIVE_CACHE_CAPACITY", "128", /*overwrite=*/0);
+}
+
 void ConfigureProcess() {
   UseAllCores();
   KeepFreedMemoryInHeap();
+  UseCachingCpuAllocator();
+  CapOneDnnPrimitiveCache();
 }
 
 Json EnvironmentJson(const std::string& device) {
@@ -103,6 +134,7 @@ Json EnvironmentJson(const std::string& device) {
               {"blas", BlasLibrary()},
               {"threads", NumThreads()},
               {"thread_pools", ThreadPoolSettings()},
+              {"cpu_allocator", CpuAllocatorJson()},
               {"device", device}};
 }
 

@@ -26,9 +26,22 @@ void KeepFreedMemoryInHeap();
 // OPENBLAS_THREAD_TIMEOUT is unset this sets them (PASSIVE, 4) and re-executes the program once
 // (Linux; a no-op elsewhere, when WSNERF_KEEP_ENV is set, or if exec fails).
 void ReexecWithQuietThreadPools(char** argv);
-// "OMP_WAIT_POLICY=... OPENBLAS_THREAD_TIMEOUT=..." as this process runs with.
+// "OMP_WAIT_POLICY=... OPENBLAS_THREAD_TIMEOUT=... ONEDNN_PRIMITIVE_CACHE_CAPACITY=..." as this
+// process runs with.
 std::string ThreadPoolSettings();
-// What main() and every benchmark call first: UseAllCores() and KeepFreedMemoryInHeap().
+// libtorch's large CPU tensors from core/caching_cpu_allocator.h (size-classed, reused blocks:
+// glibc's heap fragmented over long runs), unless WSNERF_CPU_ALLOCATOR=default; any other value
+// than cache or default is a user error.
+void UseCachingCpuAllocator();
+// {"name": "cache" | "default"} and, for the cache, its counters so far (peak, blocks mapped and
+// reused): results.json records them beside the process's peak.
+Json CpuAllocatorJson();
+// oneDNN keeps up to 1024 primitives by default, one per bf16 layer shape, and a run's shapes vary
+// with occupancy: its cache grew 84 -> 152 MB over sharp-oracle's 1200 tiny steps (peak 0.52 ->
+// 0.45 GB at 128, same speed). Sets ONEDNN_PRIMITIVE_CACHE_CAPACITY=128 unless it is set.
+void CapOneDnnPrimitiveCache();
+// What main() and every benchmark call first: UseAllCores(), KeepFreedMemoryInHeap(),
+// UseCachingCpuAllocator() and CapOneDnnPrimitiveCache().
 void ConfigureProcess();
 // Environment block of results.json.
 Json EnvironmentJson(const std::string& device);

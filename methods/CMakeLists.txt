@@ -34,3 +34,17 @@ wsnerf_test(wsnerf_methods_quality_test
   LABELS slow
   TIMEOUT 7200
   RUNS_WSNERF)
+
+# Peak memory flat over steps (issue 27): sharp-oracle in CI, every native method under `slow`.
+wsnerf_test(wsnerf_peak_memory_test
+  SOURCES peak_memory_test.cc
+  DEPS wsnerf_core
+  LABELS e2e
+  TIMEOUT 600
+  RUNS_WSNERF)
+wsnerf_test(wsnerf_peak_memory_slow_test
+  SOURCES peak_memory_slow_test.cc
+  DEPS wsnerf_core
+  LABELS slow
+  TIMEOUT 3600
+  RUNS_WSNERF)

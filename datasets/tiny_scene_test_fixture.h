@@ -1,6 +1,7 @@
 #pragma once
-// For the adapter's end-to-end tests: one tiny generated motion scene (`wsnerf generate --preset
-// tiny --split motion`, generator seed 0) in a scratch folder per test program.
+// For end-to-end tests that run the wsnerf executable (adapters, peak memory): one tiny generated
+// motion scene (`wsnerf generate --preset tiny --split motion`, generator seed 0) in a scratch
+// folder per test program.
 
 #include <gtest/gtest.h>
 
@@ -14,7 +15,7 @@ namespace wsnerf {
 class TinyMotionSceneTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new std::string(testing::MakeTempDir("adapter_scene"));
+    dir_ = new std::string(testing::MakeTempDir("tiny_scene"));
     const auto r = testing::Wsnerf(
         "generate --preset tiny --split motion --train-scenes 0 --no-preview --quiet --out " + *dir_ + "/data");
     ASSERT_EQ(r.exit_code, 0) << r.output;
