@@ -121,18 +121,30 @@ FieldOutput RadianceField::QueryPacked(const at::Tensor& positions,
                                        const at::Tensor& ray_directions,
                                        const at::Tensor& ray_indices) {
   WSNERF_CHECK(positions.dim() == 2 && positions.size(1) == 3, "positions must be [M,3]");
-  WSNERF_CHECK(ray_directions.dim() == 2 && ray_directions.size(1) == 3,
-               "ray_directions must be [R,3]");
   WSNERF_CHECK(ray_indices.dim() == 1 && ray_indices.size(0) == positions.size(0),
                "ray_indices must be [M]");
-  at::Tensor trunk = DensityTrunk(Contract(positions, options_.contraction));
+  return ShadeTrunkPacked(QueryTrunk(positions), ray_directions, ray_indices);
+}
+
+at::Tensor RadianceField::QueryTrunk(const at::Tensor& positions) {
+  WSNERF_CHECK(positions.dim() == 2 && positions.size(1) == 3, "positions must be [M,3]");
+  return DensityTrunk(Contract(positions, options_.contraction));
+}
+
+FieldOutput RadianceField::ShadeTrunkPacked(const at::Tensor& trunk,
+                                            const at::Tensor& ray_directions,
+                                            const at::Tensor& ray_indices) {
+  WSNERF_CHECK(ray_directions.dim() == 2 && ray_directions.size(1) == 3,
+               "ray_directions must be [R,3]");
+  WSNERF_CHECK(ray_indices.dim() == 1 && ray_indices.size(0) == trunk.size(0),
+               "ray_indices must be [M]");
   at::Tensor unit_dirs = ray_directions / ray_directions.norm(2, 1, true).clamp_min(1e-12);
   // Cast per ray, then gather per sample (half the bytes on the bf16 path).
   at::Tensor sh = SphericalHarmonics(unit_dirs, options_.sh_degree)
                       .to(ComputeType())
                       .index_select(0, ray_indices);
   FieldOutput out;
-  out.sigma = Activate(trunk.select(1, 0));
+  out.sigma = TrunkDensity(trunk);
   out.rgb = ColorHead(trunk, sh);
   return out;
 }

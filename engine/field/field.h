@@ -73,6 +73,15 @@ class RadianceField : public torch::nn::Module {
   // ray_indices[i] (int64 [M]). The SH encoding runs per ray, then is gathered per sample.
   FieldOutput QueryPacked(const at::Tensor& positions, const at::Tensor& ray_directions,
                           const at::Tensor& ray_indices);
+  // QueryPacked in two halves, for a render that decides which samples to keep from their density
+  // and then shades only those, without running the trunk twice: world positions [M,3] -> the
+  // trunk's raw output [M, 1 + geo_features]; then rows of it (any subset, in sample order) ->
+  // sigma and rgb. ShadeTrunkPacked(QueryTrunk(p), d, i) is exactly QueryPacked(p, d, i).
+  at::Tensor QueryTrunk(const at::Tensor& positions);
+  FieldOutput ShadeTrunkPacked(const at::Tensor& trunk, const at::Tensor& ray_directions,
+                               const at::Tensor& ray_indices);
+  // sigma of the trunk's raw output [M, 1 + geo_features] -> [M].
+  at::Tensor TrunkDensity(const at::Tensor& trunk) const { return Activate(trunk.select(1, 0)); }
   // Density only (occupancy-grid updates). positions [N,3] world -> [N].
   at::Tensor QueryDensity(const at::Tensor& positions);
   // Same from unit-cube coordinates (no contraction; the occupancy grid evaluates cells).

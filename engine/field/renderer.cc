@@ -31,9 +31,10 @@ double RenderStepSize(const RenderOptions& options) {
 
 namespace {
 
-// sigma of every marched sample without autograd, in chunks that bound the activations' memory.
-at::Tensor DensityNoGrad(RadianceField& field, const at::Tensor& origins,
-                         const at::Tensor& directions, const PackedSamples& samples) {
+// The density trunk of every marched sample without autograd, in chunks that bound the
+// activations' memory: its sigma decides which samples to keep.
+at::Tensor TrunkNoGrad(RadianceField& field, const at::Tensor& origins,
+                       const at::Tensor& directions, const PackedSamples& samples) {
   torch::NoGradGuard no_grad;
   const int64_t m = samples.NumSamples();
   const int64_t chunk = int64_t(1) << 18;
@@ -44,7 +45,7 @@ at::Tensor DensityNoGrad(RadianceField& field, const at::Tensor& origins,
     const at::Tensor pos = origins.detach().index_select(0, idx) +
                            samples.t.slice(0, b, e).unsqueeze(1) *
                                directions.detach().index_select(0, idx);
-    parts.push_back(field.QueryDensity(pos));
+    parts.push_back(field.QueryTrunk(pos));
   }
   return parts.size() == 1 ? parts[0] : at::cat(parts);
 }
@@ -78,20 +79,36 @@ RenderOutput Render(RadianceField& field, const Rays& rays, const RenderOptions&
   PackedSamples samples = MarchRays(origins.detach(), directions.detach(), march,
                                     field.options().contraction, jitter, occ, res);
   const int64_t marched = samples.NumSamples();
+  // Without autograd (test, probe and hook renders) the trunk that decided the pruning is also
+  // the colour query's: its kept rows are shaded instead of running the trunk again (a row
+  // depends on its own sample only; bf16 matrix products over another number of rows may round
+  // differently). Measured: the main job's ws-nerf hooks 57 -> 38 s, test renders 1.1 -> 0.7 s.
+  // With autograd the kept samples are queried again, so that the graph holds only them.
+  at::Tensor kept_trunk;
   if (options.prune.Enabled() && marched > 0) {
-    samples = SelectSamples(samples, ContributingSamples(
-                                         DensityNoGrad(field, origins, directions, samples),
-                                         samples.dt * directions.detach().norm(2, 1).index_select(
-                                                          0, samples.ray_indices),
-                                         samples.ray_offsets, options.prune));
+    const at::Tensor trunk = TrunkNoGrad(field, origins, directions, samples);
+    const at::Tensor keep = ContributingSamples(
+        field.TrunkDensity(trunk),
+        samples.dt * directions.detach().norm(2, 1).index_select(0, samples.ray_indices),
+        samples.ray_offsets, options.prune);
+    samples = SelectSamples(samples, keep);
+    if (!at::GradMode::is_enabled()) {
+      kept_trunk = trunk.index_select(0, at::nonzero(keep).squeeze(1));
+    }
   }
   const at::Tensor& idx = samples.ray_indices;
-  // Positions carry autograd to the (possibly pose-dependent) origins and directions.
-  at::Tensor pos = origins.index_select(0, idx) +
-                   samples.t.unsqueeze(1) * directions.index_select(0, idx);
+  // Positions carry autograd to the (possibly pose-dependent) origins and directions. They come
+  // before dt: the order in which the graph's nodes are made is the order in which the ray
+  // gradients are summed (bad-nerf's poses drifted by 1e-8 when it changed).
+  at::Tensor pos;
+  if (!kept_trunk.defined()) {
+    pos = origins.index_select(0, idx) + samples.t.unsqueeze(1) * directions.index_select(0, idx);
+  }
   // World-space step length: dt in units of |d| times |d|.
   at::Tensor dt = samples.dt * directions.norm(2, 1).index_select(0, idx);
-  const FieldOutput field_out = field.QueryPacked(pos, directions, idx);
+  const FieldOutput field_out = kept_trunk.defined()
+                                    ? field.ShadeTrunkPacked(kept_trunk, directions, idx)
+                                    : field.QueryPacked(pos, directions, idx);
   const CompositeOutput comp =
       Composite(field_out.sigma, field_out.rgb, samples.t, dt, samples.ray_offsets);
   RenderOutput out;

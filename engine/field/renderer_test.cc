@@ -243,6 +243,30 @@ TEST(Renderer, PruningSkipsSamplesBehindOpaqueMatterAndKeepsTheImage) {
   EXPECT_LT((a.rgb - b.rgb).abs().max().item<double>(), 1e-3);
 }
 
+// A render without autograd shades the rows of the trunk that decided the pruning instead of
+// querying the kept samples again: the image must be the one the queried path gives (the path
+// with autograd), bit for bit, with samples pruned and without.
+TEST(Renderer, NoGradRenderReusesThePruningTrunkBitForBit) {
+  at::manual_seed(23);
+  FieldOptions opaque = TinyField();
+  opaque.density_bias = 3.0;
+  RadianceField field(opaque);
+  const Rays rays = GridRays(8);
+  for (const double eps : {1e-4, 0.0}) {
+    RenderOptions options = Options();
+    options.prune.early_stop_eps = eps;
+    const RenderOutput queried = Render(field, rays, options);  // autograd on: the queried path
+    ASSERT_TRUE(queried.rgb.requires_grad());
+    const RenderOutput reused = RenderNoGrad(field, rays, options);
+    EXPECT_EQ(reused.num_samples, queried.num_samples);
+    EXPECT_TRUE(at::equal(reused.rgb, queried.rgb.detach())) << "eps " << eps;
+    EXPECT_TRUE(at::equal(reused.depth, queried.depth.detach())) << "eps " << eps;
+    if (eps > 0) {
+      EXPECT_LT(reused.num_samples, reused.num_marched_samples / 2);
+    }
+  }
+}
+
 TEST(Renderer, RandomBackgroundShowsThroughEmptySpaceOnly) {
   at::manual_seed(22);
   FieldOptions empty = TinyField();
