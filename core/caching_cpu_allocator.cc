@@ -48,18 +48,18 @@ class CachingCpuAllocator final : public c10::Allocator {
         break;
       }
     }
-    if (base == nullptr) {
+    const bool mapped = base == nullptr;
+    if (mapped) {
       base = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
       if (base == MAP_FAILED) {
         ReleaseCached();  // the cache may hold what the kernel will not give
         base = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
       }
       if (base == MAP_FAILED) throw std::bad_alloc();
-      std::lock_guard<std::mutex> lock(mutex_);
-      ++stats_.mapped_blocks;
     }
     {
       std::lock_guard<std::mutex> lock(mutex_);
+      if (mapped) ++stats_.mapped_blocks;
       live_.emplace(base, bytes);
       stats_.live_bytes += bytes;
       stats_.peak_bytes = std::max(stats_.peak_bytes, stats_.live_bytes + stats_.cached_bytes);

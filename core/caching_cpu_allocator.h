@@ -16,6 +16,9 @@
 
 namespace wsnerf {
 
+// The defaults change memory and speed, never results (test PSNRs bit-identical with and without
+// the cache), so they were set from measurements of the tiny motion scene (generator seed 0) and
+// the main job, not tuned on quality.
 struct CachingCpuAllocatorOptions {
   // Requests below this go to libtorch's default allocator (glibc: its bins handle them).
   size_t min_bytes = size_t{1} << 20;

@@ -38,7 +38,7 @@ void UseCachingCpuAllocator();
 Json CpuAllocatorJson();
 // oneDNN keeps up to 1024 primitives by default, one per bf16 layer shape, and a run's shapes vary
 // with occupancy: its cache grew 84 -> 152 MB over sharp-oracle's 1200 tiny steps (peak 0.52 ->
-// 0.45 GB at 128, same speed). Sets ONEDNN_PRIMITIVE_CACHE_CAPACITY=128 unless it is set.
+// 0.45 GB at 128, same speed, same results). Sets ONEDNN_PRIMITIVE_CACHE_CAPACITY=128 unless set.
 void CapOneDnnPrimitiveCache();
 // What main() and every benchmark call first: UseAllCores(), KeepFreedMemoryInHeap(),
 // UseCachingCpuAllocator() and CapOneDnnPrimitiveCache().
