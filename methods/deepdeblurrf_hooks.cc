@@ -38,7 +38,11 @@ void DeepDeblurRfHooks::OnStart(TrainerAccess& trainer) {
 std::vector<LossTerm> DeepDeblurRfHooks::ExtraLoss(const PatchBatch& batch,
                                                    const PatchRenders& renders, int64_t,
                                                    TrainerAccess&) {
-  at::Tensor guide = GuideLoss(renders.sharp, targets_->Patches(batch));
+  at::Tensor guide =
+      renders.scatter == nullptr
+          ? GuideLoss(renders.sharp, targets_->Patches(batch))
+          : GuideLossWithScatter(renders.sharp, targets_->Patches(batch), renders.scatter_sharp,
+                                 targets_->Patches(*renders.scatter));
   last_guide_loss_ = guide.item<double>();
   return {{"loss_guide", options_.guide_weight * guide}};
 }
@@ -72,7 +76,7 @@ Json DeepDeblurRfHooks::ResultsRecord() const {
            {{"cycles", GuideCycleOptionsToJson(options_.cycles)},
             {"refresh_steps", boundaries},
             {"refreshes_done", targets_->refreshes()},
-            {"loss", "0.8 L1 + 0.2 (1 - SSIM)"},
+            {"loss", "0.8 L1 + 0.2 (1 - SSIM); L1 also over the scatter patches, if any"},
             {"ssim", {{"window", SsimLossOptions().window_size},
                       {"sigma", SsimLossOptions().sigma},
                       {"valid_windows_only", true}}}}}};

@@ -74,4 +74,15 @@ at::Tensor GuideLoss(const at::Tensor& a, const at::Tensor& b, const GuideLossOp
   return (1.0 - options.ssim_weight) * l1 + options.ssim_weight * dssim;
 }
 
+at::Tensor GuideLossWithScatter(const at::Tensor& a, const at::Tensor& b,
+                                const at::Tensor& a_scatter, const at::Tensor& b_scatter,
+                                const GuideLossOptions& options) {
+  options.Check();
+  const at::Tensor l1 = at::cat({(a - b).abs().reshape({-1}),
+                                 (a_scatter - b_scatter).abs().reshape({-1})})
+                            .mean();
+  const at::Tensor dssim = 1.0 - SsimPatches(a, b, options.ssim);
+  return (1.0 - options.ssim_weight) * l1 + options.ssim_weight * dssim;
+}
+
 }  // namespace wsnerf

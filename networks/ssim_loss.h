@@ -48,5 +48,11 @@ struct GuideLossOptions {
 // 0.2 (1 - SSIM) by default). a: the sharp rendered patches, b: I_guide (pass it detached: no
 // gradient of the radiance-field loss may reach the controller).
 at::Tensor GuideLoss(const at::Tensor& a, const at::Tensor& b, const GuideLossOptions& options = {});
+// The same with a step's scatter patches (sampler.scatter_patches) as well: the L1 term is the mean
+// over the pixels of both groups, SSIM only over the patches (a scatter patch is too small for a
+// window). a_scatter / b_scatter: [Q,t,t,3].
+at::Tensor GuideLossWithScatter(const at::Tensor& a, const at::Tensor& b,
+                                const at::Tensor& a_scatter, const at::Tensor& b_scatter,
+                                const GuideLossOptions& options = {});
 
 }  // namespace wsnerf

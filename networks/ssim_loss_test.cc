@@ -125,6 +125,21 @@ TEST(SsimLossTest, GuideLossIsItsFormula) {
   EXPECT_NEAR(GuideLoss(c, d).item<double>(), hand, 1e-12);
 }
 
+TEST(SsimLossTest, GuideLossWithScatterAveragesL1OverBothGroupsAndSsimOverThePatches) {
+  const auto [a, b] = RandomPair(16, 16, 7);
+  const at::Tensor pa = a.unsqueeze(0), pb = b.unsqueeze(0);
+  // Three 2x2 scatter patches at a constant distance 0.5 from their targets.
+  const at::Tensor sa = at::full({3, 2, 2, 3}, 0.75, Double());
+  const at::Tensor sb = at::full({3, 2, 2, 3}, 0.25, Double());
+  const double patch_l1_sum = (pa - pb).abs().sum().item<double>();
+  const double l1 = (patch_l1_sum + 0.5 * sa.numel()) / static_cast<double>(pa.numel() + sa.numel());
+  const double ssim = SsimPatches(pa, pb).item<double>();
+  EXPECT_NEAR(GuideLossWithScatter(pa, pb, sa, sb).item<double>(), 0.8 * l1 + 0.2 * (1.0 - ssim),
+              1e-14);
+  // Scatter pixels that match their targets only dilute the patches' L1.
+  EXPECT_LT(GuideLossWithScatter(pa, pb, sb, sb).item<double>(), GuideLoss(pa, pb).item<double>());
+}
+
 TEST(SsimLossTest, RejectsBadInput) {
   const at::Tensor small = at::zeros({1, 8, 8, 3});
   EXPECT_THROW(SsimPatches(small, small), UserError);  // 8x8 < 11x11 window

@@ -83,20 +83,52 @@ void VirtualPoses(const TrainingCameras& cameras, const CameraTrajectories* traj
 
 }  // namespace
 
-Rays MakeBatchRays(const PatchBatch& batch, const TrainingCameras& cameras,
-                   const CameraTrajectories* trajectories) {
+at::Tensor BatchCameraFrameDirections(const PatchBatch& batch, const TrainingCameras& cameras) {
   const int64_t p = batch.NumPatches();
   const int64_t per_patch = static_cast<int64_t>(batch.patch_size) * batch.patch_size;
-  std::vector<at::Tensor> dirs;
+  const at::Tensor pixels = batch.pixels.to(at::kFloat).contiguous();
+  WSNERF_CHECK(pixels.dim() == 2 && pixels.size(0) == p * per_patch && pixels.size(1) == 2,
+               "BatchCameraFrameDirections: pixels must be [", p * per_patch, ",2], got ",
+               pixels.sizes());
+  at::Tensor out = at::empty({p, per_patch, 3}, at::kFloat);
+  const float* in = pixels.data_ptr<float>();
+  float* o = out.data_ptr<float>();
+  // CameraFrameDirections per patch, without its tensor ops per patch (the same float
+  // operations, so the same bits).
   for (int64_t i = 0; i < p; ++i) {
-    dirs.push_back(CameraFrameDirections(cameras.camera(batch.slots[i]),
-                                         batch.pixels.narrow(0, i * per_patch, per_patch)));
+    const Camera& camera = cameras.camera(batch.slots[i]);
+    const bool pinhole = camera.distortion.IsZero();
+    const float cx = static_cast<float>(camera.cx), cy = static_cast<float>(camera.cy);
+    const float fx = static_cast<float>(camera.fx), fy = static_cast<float>(camera.fy);
+    for (int64_t j = 0; j < per_patch; ++j, in += 2, o += 3) {
+      if (pinhole) {
+        o[0] = (in[0] - cx) / fx;
+        o[1] = (in[1] - cy) / fy;
+      } else {
+        const Eigen::Vector2d xy = camera.PixelToNormalized(Eigen::Vector2d(in[0], in[1]));
+        o[0] = static_cast<float>(xy.x());
+        o[1] = static_cast<float>(xy.y());
+      }
+      o[2] = 1.0f;
+    }
   }
+  return out;
+}
+
+Rays MakeBatchRays(const PatchBatch& batch, const TrainingCameras& cameras,
+                   const CameraTrajectories* trajectories) {
   at::Tensor slots = at::tensor(std::vector<int64_t>(batch.slots.begin(), batch.slots.end()),
                                 at::kLong);
   at::Tensor rotation, origin;
   VirtualPoses(cameras, trajectories, slots, &rotation, &origin);
-  return CastRays(rotation, origin, at::stack(dirs, 0));
+  return CastRays(rotation, origin, BatchCameraFrameDirections(batch, cameras));
+}
+
+Rays ConcatRays(const Rays& a, const Rays& b) {
+  Rays rays;
+  rays.origins = at::cat({a.origins, b.origins}, 0);
+  rays.directions = at::cat({a.directions, b.directions}, 0);
+  return rays;
 }
 
 Rays MakeSlotRays(const TrainingCameras& cameras, const CameraTrajectories* trajectories,

@@ -38,10 +38,17 @@ class TrainingCameras {
   at::Tensor poses_;
 };
 
+// Camera-frame directions of a batch's pixels, [P, s*s, 3] (CameraFrameDirections of each patch's
+// slot).
+at::Tensor BatchCameraFrameDirections(const PatchBatch& batch, const TrainingCameras& cameras);
+
 // Rays of a batch: with trajectories, n = num_virtual_cameras rays per pixel (ray-major);
 // without, one ray per pixel at the given pose. Gradients flow into the trajectory offsets.
 Rays MakeBatchRays(const PatchBatch& batch, const TrainingCameras& cameras,
                    const CameraTrajectories* trajectories);
+
+// a's rays, then b's (a step's patches and scatter patches, rendered in one call).
+Rays ConcatRays(const Rays& a, const Rays& b);
 
 // Rays of pixels [N,2] of one slot seen from virtual camera k (k < 0: the given pose). No grad.
 Rays MakeSlotRays(const TrainingCameras& cameras, const CameraTrajectories* trajectories,

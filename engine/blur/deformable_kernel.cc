@@ -22,6 +22,11 @@ torch::nn::Linear MakeLinear(int in, int out, at::Generator& gen) {
   return layer;
 }
 
+// The official alignment loss: the reference point's offsets pulled to zero.
+at::Tensor AlignTerm(const at::Tensor& pixel_offsets, const at::Tensor& origin_offsets) {
+  return pixel_offsets.select(1, 0).abs().mean() + 10.0 * origin_offsets.select(1, 0).abs().mean();
+}
+
 }  // namespace
 
 BlurKernel ParseBlurKernel(const std::string& name, const std::string& context) {
@@ -136,7 +141,7 @@ KernelOutput DeformableKernel::Forward(const at::Tensor& slots, const at::Tensor
   }
   result.pixel_offsets = pixel;
   result.origin_offsets = origin;
-  result.align = pixel.select(1, 0).abs().mean() + 10.0 * origin.select(1, 0).abs().mean();
+  result.align = AlignTerm(pixel, origin);
   return result;
 }
 
@@ -167,11 +172,9 @@ Rays KernelBatchRays(const PatchBatch& batch, const TrainingCameras& cameras,
   WSNERF_CHECK(kernel.pixel_offsets.size(0) == p * per_patch,
                "KernelBatchRays: kernel has ", kernel.pixel_offsets.size(0), " pixels, batch ",
                p * per_patch);
-  std::vector<at::Tensor> dirs;
   std::vector<float> inv_focal(p * 2);
   for (int64_t i = 0; i < p; ++i) {
     const Camera& camera = cameras.camera(batch.slots[i]);
-    dirs.push_back(CameraFrameDirections(camera, batch.pixels.narrow(0, i * per_patch, per_patch)));
     inv_focal[2 * i] = static_cast<float>(1.0 / camera.fx);
     inv_focal[2 * i + 1] = static_cast<float>(1.0 / camera.fy);
   }
@@ -180,7 +183,7 @@ Rays KernelBatchRays(const PatchBatch& batch, const TrainingCameras& cameras,
   at::Tensor pose = cameras.poses().index_select(0, slots);  // [P,4,4]
   at::Tensor rotation = pose.narrow(1, 0, 3).narrow(2, 0, 3);  // [P,3,3]
   at::Tensor translation = pose.narrow(1, 0, 3).select(2, 3);  // [P,3]
-  at::Tensor base = at::stack(dirs, 0).view({p, per_patch, 1, 3});
+  at::Tensor base = BatchCameraFrameDirections(batch, cameras).view({p, per_patch, 1, 3});
   at::Tensor scale = at::tensor(inv_focal, at::kFloat).view({p, 1, 1, 2});
   at::Tensor pixel = kernel.pixel_offsets.view({p, per_patch, k, 2});
   at::Tensor origin = kernel.origin_offsets.view({p, per_patch, k, 2});
@@ -193,6 +196,17 @@ Rays KernelBatchRays(const PatchBatch& batch, const TrainingCameras& cameras,
                   translation.view({p, 1, 1, 3}))
                      .reshape({-1, 3});
   return rays;
+}
+
+KernelOutput ConcatKernelOutputs(const KernelOutput& a, const KernelOutput& b) {
+  WSNERF_CHECK(a.NumPoints() == b.NumPoints(), "ConcatKernelOutputs: ", a.NumPoints(), " and ",
+               b.NumPoints(), " points");
+  KernelOutput out;
+  out.pixel_offsets = at::cat({a.pixel_offsets, b.pixel_offsets}, 0);
+  out.origin_offsets = at::cat({a.origin_offsets, b.origin_offsets}, 0);
+  out.weights = at::cat({a.weights, b.weights}, 0);
+  out.align = AlignTerm(out.pixel_offsets, out.origin_offsets);
+  return out;
 }
 
 at::Tensor WeightedOverPoints(const at::Tensor& linear, const at::Tensor& weights) {

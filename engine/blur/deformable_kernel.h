@@ -135,6 +135,9 @@ class DeformableKernel : public torch::nn::Module {
 Rays KernelBatchRays(const PatchBatch& batch, const TrainingCameras& cameras,
                      const KernelOutput& kernel);
 
+// a's pixels, then b's; align becomes the mean over both (as one ForBatch over all of them).
+KernelOutput ConcatKernelOutputs(const KernelOutput& a, const KernelOutput& b);
+
 // [N*K,3] ray-major linear renders and weights [N,K] -> [N,3] weighted sum over the K points.
 at::Tensor WeightedOverPoints(const at::Tensor& linear, const at::Tensor& weights);
 

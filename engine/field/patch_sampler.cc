@@ -1,5 +1,7 @@
 #include "engine/field/patch_sampler.h"
 
+#include <algorithm>
+#include <cstring>
 #include <sstream>
 
 #include "core/error.h"
@@ -11,6 +13,10 @@ void PatchSamplerOptions::Check() const {
                     "sampler.patch_size must be in [1, 512], got ", patch_size);
   WSNERF_USER_CHECK(num_patches >= 1 && num_patches <= 4096,
                     "sampler.num_patches must be in [1, 4096], got ", num_patches);
+  WSNERF_USER_CHECK(scatter_patch_size >= 1 && scatter_patch_size <= 512,
+                    "sampler.scatter_patch_size must be in [1, 512], got ", scatter_patch_size);
+  WSNERF_USER_CHECK(scatter_patches >= 0 && scatter_patches <= 65536,
+                    "sampler.scatter_patches must be in [0, 65536], got ", scatter_patches);
 }
 
 PatchSampler::PatchSampler(const PatchSamplerOptions& options, std::vector<at::Tensor> images,
@@ -24,9 +30,11 @@ PatchSampler::PatchSampler(const PatchSamplerOptions& options, std::vector<at::T
 void PatchSampler::SetImage(int slot, const at::Tensor& image) {
   WSNERF_CHECK(slot >= 0 && slot < NumImages(), "bad slot ", slot);
   WSNERF_CHECK(image.dim() == 3 && image.size(2) == 3, "patch sampler: image must be HxWx3");
-  WSNERF_USER_CHECK(image.size(0) >= options_.patch_size && image.size(1) >= options_.patch_size,
-                    "patch sampler: image ", slot, " (", image.size(1), "x", image.size(0),
-                    ") is smaller than sampler.patch_size ", options_.patch_size);
+  const int side = std::max(options_.patch_size,
+                            options_.scatter_patches > 0 ? options_.scatter_patch_size : 0);
+  WSNERF_USER_CHECK(image.size(0) >= side && image.size(1) >= side, "patch sampler: image ", slot,
+                    " (", image.size(1), "x", image.size(0),
+                    ") is smaller than the sampler's patches (", side, " px)");
   images_[slot] = image.to(at::kFloat).contiguous();
 }
 
@@ -37,12 +45,29 @@ at::Tensor PatchPixels(int x0, int y0, int w, int h) {
   return at::stack({grid[1].reshape({-1}), grid[0].reshape({-1})}, 1);
 }
 
-PatchBatch PatchSampler::Sample() {
-  const int s = options_.patch_size;
+PatchBatch PatchSampler::Sample() { return Draw(options_.patch_size, options_.num_patches); }
+
+PatchBatch PatchSampler::SampleScatter() {
+  if (options_.scatter_patches == 0) {
+    PatchBatch none;
+    none.patch_size = options_.scatter_patch_size;
+    return none;
+  }
+  return Draw(options_.scatter_patch_size, options_.scatter_patches);
+}
+
+// Filled element by element rather than with tensor ops per patch: with hundreds of small
+// patches per step the per-op overhead (~20 us each) was a third of a step, and the values
+// (x + 0.5 in float, copied targets) are the same bits either way.
+PatchBatch PatchSampler::Draw(int s, int num_patches) {
   PatchBatch batch;
   batch.patch_size = s;
-  std::vector<at::Tensor> pixels, targets;
-  for (int p = 0; p < options_.num_patches; ++p) {
+  const int64_t per_patch = static_cast<int64_t>(s) * s;
+  batch.pixels = at::empty({num_patches * per_patch, 2}, at::kFloat);
+  batch.targets = at::empty({num_patches, s, s, 3}, at::kFloat);
+  float* pixels = batch.pixels.data_ptr<float>();
+  float* targets = batch.targets.data_ptr<float>();
+  for (int p = 0; p < num_patches; ++p) {
     // Integer draws by modulo of 64-bit words: platform independent, unlike std distributions.
     const int slot = static_cast<int>(rng_() % images_.size());
     const at::Tensor& image = images_[slot];
@@ -52,11 +77,16 @@ PatchBatch PatchSampler::Sample() {
     batch.slots.push_back(slot);
     batch.x0.push_back(x0);
     batch.y0.push_back(y0);
-    pixels.push_back(PatchPixels(x0, y0, s, s));
-    targets.push_back(image.narrow(0, y0, s).narrow(1, x0, s));
+    const float* source = image.data_ptr<float>();  // contiguous HxWx3 (SetImage)
+    for (int dy = 0; dy < s; ++dy) {
+      for (int dx = 0; dx < s; ++dx) {
+        *pixels++ = static_cast<float>(dx) + (static_cast<float>(x0) + 0.5f);
+        *pixels++ = static_cast<float>(dy) + (static_cast<float>(y0) + 0.5f);
+      }
+      std::memcpy(targets, source + ((y0 + dy) * w + x0) * 3, sizeof(float) * 3 * s);
+      targets += 3 * s;
+    }
   }
-  batch.pixels = at::cat(pixels, 0);
-  batch.targets = at::stack(targets, 0).contiguous();
   return batch;
 }
 

@@ -1,7 +1,11 @@
 #pragma once
 // Patch-based ray batches (SPEC section 5 "Sampling"): every iteration draws `num_patches`
 // square patches of `patch_size` pixels from the training images, so that losses which need
-// image structure (SSIM, convolutions of the WS-NeRF guide loss) see whole patches.
+// image structure (SSIM, convolutions of the WS-NeRF guide loss) see whole patches, and
+// optionally `scatter_patches` small patches more, for the per-pixel reconstruction loss only:
+// at equal rays per step, 64 patches of 4 px instead of 4 of 16 px gave sharp-oracle +2.3 and
+// +1.5 dB in 600 steps at equal time (quick motion scenes of tuning seeds 100 and 101), because a
+// step then sees 64 places of the scene instead of 4.
 
 #include <ATen/ATen.h>
 
@@ -17,8 +21,15 @@ struct PatchSamplerOptions {
   int patch_size = 16;
   // Patches per iteration.
   int num_patches = 16;
+  // Side and count of the scatter patches drawn after them (0 = none). The losses on image
+  // structure never see them.
+  int scatter_patch_size = 4;
+  int scatter_patches = 0;
   void Check() const;
-  int RaysPerBatch() const { return patch_size * patch_size * num_patches; }
+  int RaysPerBatch() const {
+    return patch_size * patch_size * num_patches +
+           scatter_patch_size * scatter_patch_size * scatter_patches;
+  }
 };
 
 // One batch: P patches of s x s pixels, rays in patch-major, row-major order.
@@ -40,6 +51,9 @@ class PatchSampler {
   PatchSampler(const PatchSamplerOptions& options, std::vector<at::Tensor> images,
                uint64_t seed);
   PatchBatch Sample();
+  // The scatter patches of the same step (drawn after Sample(); none when scatter_patches = 0, so
+  // that a sampler without them draws exactly what it drew before they existed).
+  PatchBatch SampleScatter();
   // Replaces the target image of one slot (e.g. a refreshed 2D deblurred estimate).
   void SetImage(int slot, const at::Tensor& image);
   const at::Tensor& Image(int slot) const { return images_.at(slot); }
@@ -51,6 +65,8 @@ class PatchSampler {
  private:
   PatchSamplerOptions options_;
   std::vector<at::Tensor> images_;
+  PatchBatch Draw(int patch_size, int num_patches);
+
   std::mt19937_64 rng_;
 };
 

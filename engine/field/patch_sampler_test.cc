@@ -50,6 +50,53 @@ TEST(PatchSampler, ShapesAndTargetsMatchPixels) {
   }
 }
 
+TEST(PatchSampler, ScatterPatchesFollowThePatchesOfTheStep) {
+  PatchSamplerOptions options;
+  options.patch_size = 8;
+  options.num_patches = 2;
+  options.scatter_patch_size = 2;
+  options.scatter_patches = 6;
+  EXPECT_EQ(options.RaysPerBatch(), 2 * 64 + 6 * 4);
+  PatchSampler sampler(options, Images(), 7);
+  const PatchBatch patches = sampler.Sample();
+  const PatchBatch scatter = sampler.SampleScatter();
+  EXPECT_EQ(patches.NumRays(), 128);
+  ASSERT_EQ(scatter.NumPatches(), 6);
+  EXPECT_EQ(scatter.patch_size, 2);
+  ASSERT_EQ(scatter.targets.sizes(), (at::IntArrayRef{6, 2, 2, 3}));
+  for (int p = 0; p < 6; ++p) {
+    const float u = scatter.pixels[p * 4][0].item<float>();
+    EXPECT_FLOAT_EQ(scatter.targets[p][0][0][1].item<float>(), u - 0.5f);
+    EXPECT_FLOAT_EQ(scatter.targets[p][0][0][0].item<float>(), scatter.slots[p]);
+  }
+}
+
+TEST(PatchSampler, NoScatterPatchesDrawTheSameBatchesAsBefore) {
+  // scatter_patches = 0 must not consume draws: runs configured before the option existed keep
+  // their batches, so their results stay bit-identical.
+  PatchSamplerOptions options;
+  options.patch_size = 3;
+  options.num_patches = 4;
+  PatchSampler plain(options, Images(), 5), with_calls(options, Images(), 5);
+  for (int step = 0; step < 3; ++step) {
+    const PatchBatch a = plain.Sample();
+    const PatchBatch b = with_calls.Sample();
+    EXPECT_EQ(with_calls.SampleScatter().NumPatches(), 0);
+    EXPECT_TRUE(at::equal(a.pixels, b.pixels));
+  }
+}
+
+TEST(PatchSampler, RejectsScatterPatchesLargerThanTheImages) {
+  PatchSamplerOptions options;
+  options.patch_size = 4;
+  options.num_patches = 1;
+  options.scatter_patch_size = 25;
+  options.scatter_patches = 1;
+  EXPECT_THROW(PatchSampler(options, Images(), 1), UserError);
+  options.scatter_patches = -1;
+  EXPECT_THROW(options.Check(), UserError);
+}
+
 TEST(PatchSampler, SeededAndResumable) {
   PatchSamplerOptions options;
   options.patch_size = 3;

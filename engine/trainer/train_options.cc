@@ -127,7 +127,10 @@ Json TrainerOptionsToJson(const TrainerOptions& o) {
                  {"start_fraction", k.start_fraction}};
   return {{"iterations", o.iterations},
           {"sampler",
-           {{"patch_size", o.sampler.patch_size}, {"num_patches", o.sampler.num_patches}}},
+           {{"patch_size", o.sampler.patch_size},
+            {"num_patches", o.sampler.num_patches},
+            {"scatter_patch_size", o.sampler.scatter_patch_size},
+            {"scatter_patches", o.sampler.scatter_patches}}},
           {"field", field},
           {"precision", o.field.precision},
           {"render", render},
@@ -174,6 +177,8 @@ void ReadSampler(JsonObjectReader& r, PatchSamplerOptions* o) {
   JsonObjectReader s = r.Child("sampler");
   s.Read("patch_size", &o->patch_size);
   s.Read("num_patches", &o->num_patches);
+  s.Read("scatter_patch_size", &o->scatter_patch_size);
+  s.Read("scatter_patches", &o->scatter_patches);
   s.Finish();
 }
 

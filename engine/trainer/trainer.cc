@@ -269,6 +269,8 @@ double Trainer::Step() {
     occupancy_->UpdateEveryNSteps(*field_, step_, RenderStepSize(options_.render));
   }
   PatchBatch batch = sampler_->Sample();
+  PatchBatch scatter = sampler_->SampleScatter();
+  const bool has_scatter = scatter.NumPatches() > 0;
   // Deblur-NeRF: K rays per pixel from the kernel (after its start); point 0 is the reference.
   const bool use_kernel = KernelActiveAt(step_);
   KernelOutput kernel;
@@ -276,8 +278,14 @@ double Trainer::Step() {
   if (use_kernel) {
     kernel = kernel_->ForBatch(batch, cameras_, /*jitter=*/true);
     rays = KernelBatchRays(batch, cameras_, kernel);
+    if (has_scatter) {
+      const KernelOutput more = kernel_->ForBatch(scatter, cameras_, /*jitter=*/true);
+      rays = ConcatRays(rays, KernelBatchRays(scatter, cameras_, more));
+      kernel = ConcatKernelOutputs(kernel, more);
+    }
   } else {
     rays = MakeBatchRays(batch, cameras_, trajectories_.get());
+    if (has_scatter) rays = ConcatRays(rays, MakeBatchRays(scatter, cameras_, trajectories_.get()));
   }
   const int n = trajectories_ ? options_.trajectory.num_virtual_cameras
                               : (use_kernel ? static_cast<int>(kernel.NumPoints()) : 1);
@@ -288,20 +296,38 @@ double Trainer::Step() {
                             options_.use_occupancy ? occupancy_.get() : nullptr);
   prune_schedule_.Record(step_, out.num_marched_samples, out.num_samples);
   const int mid = trajectories_ ? options_.trajectory.MiddleIndex() : 0;
-  const int64_t p = batch.NumPatches(), s = batch.patch_size;
+  const int64_t p = batch.NumPatches(), s = batch.patch_size, patch_pixels = batch.NumRays();
+  // Per pixel of the step (patch pixels first, then the scatter pixels).
+  const at::Tensor blurry_linear =
+      use_kernel ? WeightedOverPoints(out.rgb, kernel.weights) : MeanOverVirtualCameras(out.rgb, n);
+  const at::Tensor sharp_linear = SelectVirtualCamera(out.rgb, n, mid);
   PatchRenders renders;
   renders.num_virtual_cameras = n;
-  renders.blurry_linear =
-      (use_kernel ? WeightedOverPoints(out.rgb, kernel.weights) : MeanOverVirtualCameras(out.rgb, n))
-          .view({p, s, s, 3});
-  renders.sharp_linear = SelectVirtualCamera(out.rgb, n, mid).view({p, s, s, 3});
+  renders.blurry_linear = blurry_linear.narrow(0, 0, patch_pixels).view({p, s, s, 3});
+  renders.sharp_linear = sharp_linear.narrow(0, 0, patch_pixels).view({p, s, s, 3});
   renders.blurry = EncodeSrgbForLoss(renders.blurry_linear);
   renders.sharp = n == 1 ? renders.blurry : EncodeSrgbForLoss(renders.sharp_linear);
-  renders.depth = SelectVirtualCamera(out.depth.unsqueeze(-1), n, mid).view({p, s, s});
-  renders.accumulation = SelectVirtualCamera(out.accumulation.unsqueeze(-1), n, mid).view({p, s, s});
+  renders.depth = SelectVirtualCamera(out.depth.unsqueeze(-1), n, mid)
+                      .narrow(0, 0, patch_pixels).view({p, s, s});
+  renders.accumulation = SelectVirtualCamera(out.accumulation.unsqueeze(-1), n, mid)
+                             .narrow(0, 0, patch_pixels).view({p, s, s});
 
   std::map<std::string, double> terms;
-  at::Tensor recon = (renders.blurry - batch.targets).pow(2).mean();
+  at::Tensor recon;
+  if (has_scatter) {
+    const int64_t q = scatter.NumPatches(), t = scatter.patch_size, rest = scatter.NumRays();
+    renders.scatter = &scatter;
+    renders.scatter_sharp =
+        EncodeSrgbForLoss(sharp_linear.narrow(0, patch_pixels, rest)).view({q, t, t, 3});
+    const at::Tensor scatter_blurry =
+        n == 1 ? renders.scatter_sharp
+               : EncodeSrgbForLoss(blurry_linear.narrow(0, patch_pixels, rest)).view({q, t, t, 3});
+    recon = at::cat({(renders.blurry - batch.targets).pow(2).reshape({-1}),
+                     (scatter_blurry - scatter.targets).pow(2).reshape({-1})})
+                .mean();
+  } else {
+    recon = (renders.blurry - batch.targets).pow(2).mean();
+  }
   terms["loss_recon"] = recon.item<double>();
   terms["psnr_batch"] = terms["loss_recon"] > 0 ? -10 * std::log10(terms["loss_recon"]) : 99.0;
   terms["accumulation"] = renders.accumulation.mean().item<double>();

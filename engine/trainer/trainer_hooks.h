@@ -42,6 +42,11 @@ struct PatchRenders {
   at::Tensor sharp_linear;   // [P,s,s,3] linear render at the middle pose
   at::Tensor depth;          // [P,s,s] expected depth of the sharp render
   at::Tensor accumulation;   // [P,s,s] opacity of the sharp render
+  // The step's scatter patches (sampler.scatter_patches; null when there are none) and their sRGB
+  // render at the middle pose [Q,t,t,3], for losses that are per pixel. The reconstruction loss
+  // already covers them.
+  const PatchBatch* scatter = nullptr;
+  at::Tensor scatter_sharp;
 };
 
 struct LossTerm {

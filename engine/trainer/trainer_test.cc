@@ -6,6 +6,7 @@
 #include <torch/optim/adam.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <limits>
 #include <thread>
@@ -222,6 +223,65 @@ TEST(Trainer, HooksSeePatchesRendersAndTelemetry) {
   // Learning rates decay exponentially towards the final values.
   EXPECT_NEAR(last.at("lr_mlp").get<double>(),
               ExponentialDecay(options.lr_mlp_init, options.lr_mlp_final, 9, 10), 1e-12);
+}
+
+// Sees the scatter patches of every step next to the patches.
+class ScatterHooks : public TrainerHooks {
+ public:
+  int calls = 0;
+  std::vector<LossTerm> ExtraLoss(const PatchBatch& batch, const PatchRenders& renders, int64_t,
+                                  TrainerAccess&) override {
+    ++calls;
+    EXPECT_EQ(renders.sharp.sizes(), batch.targets.sizes());
+    EXPECT_NE(renders.scatter, nullptr);
+    if (renders.scatter == nullptr) return {};
+    EXPECT_EQ(renders.scatter->NumPatches(), 6);
+    EXPECT_EQ(renders.scatter_sharp.sizes(), renders.scatter->targets.sizes());
+    EXPECT_TRUE(renders.scatter_sharp.requires_grad());
+    return {{"loss_scatter", 0.1 * (renders.scatter_sharp - renders.scatter->targets).abs().mean()}};
+  }
+};
+
+TEST(Trainer, ScatterPatchesAreRenderedWithThePatchesOfTheirStep) {
+  // With the blur model (n rays per pixel) and with Deblur-NeRF's kernel (K rays per pixel and
+  // its alignment term over both groups): the step renders P s^2 + Q t^2 pixels, the hooks see
+  // the patches as before and the scatter patches beside them.
+  for (const bool kernel : {false, true}) {
+    TrainerOptions options = SmallOptions();
+    options.iterations = 4;
+    options.sampler.scatter_patch_size = 2;
+    options.sampler.scatter_patches = 6;
+    if (kernel) {
+      options.blur_kernel = BlurKernel::kDeformableSparse;
+      options.kernel.start_fraction = 0.0;
+    } else {
+      options.blur_model = true;
+      options.trajectory.num_virtual_cameras = 3;
+    }
+    auto hooks = std::make_shared<ScatterHooks>();
+    const std::string dir = wsnerf::testing::MakeTempDir(kernel ? "scatter_dsk" : "scatter_bad");
+    Trainer trainer(BlurryScene(), options, 2, dir, hooks);
+    trainer.Train();
+    EXPECT_EQ(hooks->calls, 4);
+    const Json last = ReadTelemetry(TelemetryPath(dir)).back();
+    EXPECT_TRUE(last.contains("loss_scatter"));
+    EXPECT_TRUE(std::isfinite(last.at("loss_recon").get<double>()));
+  }
+}
+
+TEST(Trainer, ScatterPatchesChangeTheReconstructionLoss) {
+  // The same first batch of patches (the scatter patches are drawn after them), so a different
+  // first loss can only come from the scatter pixels that it also averages over.
+  auto first_recon = [](int scatter_patches) {
+    TrainerOptions options = SmallOptions();
+    options.iterations = 1;
+    options.sampler.scatter_patches = scatter_patches;
+    const std::string dir = wsnerf::testing::MakeTempDir("scatter_recon");
+    Trainer trainer(BlurryScene(), options, 2, dir, nullptr);
+    trainer.Train();
+    return ReadTelemetry(TelemetryPath(dir)).back().at("loss_recon").get<double>();
+  };
+  EXPECT_NE(first_recon(0), first_recon(8));
 }
 
 // A hook with its own network and Adam whose output weighs a loss term, so that its state
