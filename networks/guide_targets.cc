@@ -1,5 +1,6 @@
 #include "networks/guide_targets.h"
 
+#include <cstring>
 #include <numeric>
 
 #include "core/error.h"
@@ -83,8 +84,18 @@ double GuideTargets::Refresh(TrainerAccess& trainer) {
 at::Tensor GuideTargets::Patches(const PatchBatch& batch) const {
   const int64_t s = batch.patch_size;
   at::Tensor out = at::empty({batch.NumPatches(), s, s, 3}, at::kFloat);
+  float* o = out.data_ptr<float>();
+  // Row copies rather than a tensor copy per patch: a step may hold hundreds of scatter patches.
   for (int64_t p = 0; p < batch.NumPatches(); ++p) {
-    out[p].copy_(Crop(batch.slots[p], batch.x0[p], batch.y0[p], s, s));
+    const at::Tensor& image = images_.at(batch.slots[p]);
+    const int64_t x0 = batch.x0[p], y0 = batch.y0[p], w = image.size(1);
+    WSNERF_CHECK(image.is_contiguous() && image.scalar_type() == at::kFloat && x0 >= 0 &&
+                     y0 >= 0 && x0 + s <= w && y0 + s <= image.size(0),
+                 "crop outside D");
+    const float* source = image.data_ptr<float>();
+    for (int64_t dy = 0; dy < s; ++dy, o += 3 * s) {
+      std::memcpy(o, source + ((y0 + dy) * w + x0) * 3, sizeof(float) * 3 * s);
+    }
   }
   return out;
 }

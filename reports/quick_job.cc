@@ -45,14 +45,17 @@ constexpr const char* kQuickMatrix = R"({
 
 // The quick preset trains 2048 pixels per step at 48 samples per ray; the main job halves the
 // pixels and marches 32 samples, so that its 10 jobs fit the README's bar (20 minutes and 4 GB
-// on 2 cores after the build; measured: 15.5 min, 2.9 GB). On the quick motion test scene,
-// seed 0, two 1-thread jobs at a time: ws-nerf 770 s -> 208 s (hooks 98 s), 20.37 -> 19.61 dB;
-// bad-nerf 465 -> 109 s, 20.29 -> 19.48; nerf 75 -> 25 s, 19.48 -> 19.15 (4 patches at 48
-// samples: ws-nerf 309 s, 19.71 dB). ws-nerf beats bad-nerf and nerf on each of 3 seeds at both
-// sizes (README, Status); configs/matrices/quick_table2.json and full.json carry the same
+// on 2 cores after the build). On the quick motion test scene, seed 0, two 1-thread jobs at a
+// time: ws-nerf 770 s -> 208 s (hooks 98 s), 20.37 -> 19.61 dB; bad-nerf 465 -> 109 s, 20.29 ->
+// 19.48; nerf 75 -> 25 s, 19.48 -> 19.15 (4 patches at 48 samples: ws-nerf 309 s, 19.71 dB;
+// binary of 3391619, 4 patches of 16 px). The job's 1024 pixels are one 16-px patch (the guide
+// losses' SSIM needs it) and 768 scatter pixels, as the preset's 2048 are two and 1536: at equal
+// time per step that gave sharp-oracle +2.7 / +1.7 dB over 4 patches of 16 px, bad-nerf +1.6 /
+// +1.6, ws-nerf +1.2 / +1.6 (quick motion scenes of tuning seeds 100 / 101,
+// docs/convergence_study.md). configs/matrices/quick_table2.json and full.json carry the same
 // overrides (a test checks), so their runs extend this job's.
-const std::vector<std::string> kQuickBudgetOverrides = {"sampler.num_patches=4",
-                                                        "render.max_samples_per_ray=32"};
+const std::vector<std::string> kQuickBudgetOverrides = {
+    "sampler.num_patches=1", "sampler.scatter_patches=768", "render.max_samples_per_ray=32"};
 
 void Stage(const char* name, const char* what) { std::printf("\n== %s: %s\n", name, what); }
 

@@ -322,7 +322,13 @@ std::vector<LossTerm> WsNerfController::ExtraLoss(const PatchBatch& batch,
       last_mask_mean_ = pg.mask.mean().item<double>();
     }
   }
-  at::Tensor loss = GuideLoss(renders.sharp, guide);
+  // Scatter pixels have no patch around them for the texture mask and the experts' filters, so
+  // their guide is D, the one expert that needs no neighbourhood (as I_guide of no-fusion).
+  at::Tensor loss =
+      renders.scatter == nullptr
+          ? GuideLoss(renders.sharp, guide)
+          : GuideLossWithScatter(renders.sharp, guide, renders.scatter_sharp,
+                                 targets_->Patches(*renders.scatter));
   last_guide_loss_ = loss.item<double>();
   const double weight = options_.alpha * (damped_ ? 0.0 : 1.0) * confidence_;
   return {{"loss_guide", weight * loss}};

@@ -39,9 +39,14 @@ Json TrainPreset(const std::string& name) {
     // per ray at step 600 but sharp-oracle -0.16 dB on a second generated scene (float32;
     // 22.51 vs 22.53 on scene 0); 0.1: -0.23 dB; ema_decay 0.8: -0.24 dB; density_bias -3 (a
     // transparent start): the same fog by step 600.
+    // A step's 2048 pixels are two 16-px patches (the guide losses' SSIM windows need whole
+    // patches) and 1536 scatter pixels: at equal time per step, spreading the pixels over the
+    // scene gained sharp-oracle +2.7 / +1.7 dB and bad-nerf +1.6 / +1.6 over patches alone
+    // (the main job's half of it, tuning seeds 100 / 101, docs/convergence_study.md).
     return Json::parse(R"({
       "iterations": 600,
-      "sampler": {"patch_size": 16, "num_patches": 8},
+      "sampler": {"patch_size": 16, "num_patches": 2, "scatter_patch_size": 1,
+                  "scatter_patches": 1536},
       "field": {"encoding": {"num_levels": 12, "log2_table_size": 16, "max_resolution": 1024},
                 "color_hidden_layers": 1},
       "render": {"max_samples_per_ray": 48, "stratified": true, "random_background": true},
