@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -53,7 +54,8 @@ const TinyData& Data() {
   return data;
 }
 
-RunOutcome Train(const std::string& method, const std::string& out) {
+RunOutcome Train(const std::string& method, const std::string& out,
+                 const std::vector<std::string>& more_overrides = {}) {
   RunRequest request;
   request.method = method;
   request.scene_dir = Data().scene;
@@ -69,6 +71,7 @@ RunOutcome Train(const std::string& method, const std::string& out) {
     request.overrides.push_back("method_options.control_every=20");
     request.overrides.push_back("method_options.reward_views=2");
   }
+  request.overrides.insert(request.overrides.end(), more_overrides.begin(), more_overrides.end());
   return RunMethod(request);
 }
 
@@ -201,6 +204,22 @@ TEST(GuidedMethodsE2e, ExecutorsDeepDeblurRfWsNerfAndItsAblations) {
     std::printf("%s tiny: guide on in %d log windows, off in %d, damping from step %lld\n",
                 method.c_str(), trace.guided_windows, trace.damped_windows,
                 static_cast<long long>(trace.damped_from));
+  }
+
+  // With scatter pixels beside the patches (the main job's sampler): both guided methods train,
+  // every ray of a step is counted, and the guide loss stays finite where it covers them.
+  const std::vector<std::string> scatter = {"iterations=30", "sampler.scatter_patches=48",
+                                            "sampler.scatter_patch_size=1"};
+  for (const char* method : {"deepdeblurrf", "ws-nerf"}) {
+    const std::string dir = wsnerf::testing::MakeTempDir("guided_scatter");
+    const Json r = Train(method, dir, scatter).results;
+    const int rays_per_pixel = std::string(method) == "ws-nerf" ? 3 : 1;
+    EXPECT_EQ(r["training"]["rays_per_iteration"], (2 * 16 * 16 + 48) * rays_per_pixel) << method;
+    EXPECT_TRUE(std::isfinite(r["mean"]["psnr"].get<double>())) << method;
+    const char* key = std::string(method) == "ws-nerf" ? "loss_guide_raw" : "loss_guide";
+    const std::vector<Json> lines = StepLines(ReadTelemetry(TelemetryPath(dir)), key);
+    ASSERT_FALSE(lines.empty()) << method;
+    for (const Json& line : lines) EXPECT_TRUE(std::isfinite(line[key].get<double>())) << line;
   }
 }
 
