@@ -30,9 +30,15 @@ Json TrainPreset(const std::string& name) {
     // set for 200k steps): at 5e-4 the offsets reached RMS 0.0007 of the true blur's 0.023 in 600
     // steps and bad-nerf gained 0.04 dB over nerf; at 5e-3 -> 1e-3 +0.77 dB, at 1e-2 -> 2e-3
     // +0.69 dB (quick motion test scene).
-    // The deformable kernel's rate (deblur-nerf) is 10x the official 5e-4 likewise; not tuned:
-    // 5e-3 -> 1e-3 gave 18.50 dB / SSIM 0.333 on the quick motion test scene 0 (nerf 19.53,
-    // bad-nerf 20.32 dB / 0.521), the probe view flat after step 300.
+    // The deformable kernel's rate (deblur-nerf) is 10x the official 5e-4 likewise. The kernel
+    // starts at 25% of the run: the official start (1200 of 200k steps, kept as the default
+    // fraction) comes after a NeRF has seen 1.2M rays, which at this length would be step 4, on
+    // a field that has no geometry yet; the kernel then learned to explain the blurry views
+    // with its offsets (reference weight 0.2 -> 0.11, training PSNR 24.6 dB) while the sharp
+    // ray's test view fell (probe 17.2 -> 16.8 dB). Tuning seed 100 / 101, the main job's
+    // configuration: start 0.006: 18.62 / 16.04 dB, 0.25: 22.45 / 20.13
+    // (nerf 21.67 / 19.16, bad-nerf 22.72 / 20.39); the official rate 5e-4 with the early start:
+    // 21.50 on seed 100.
     // The occupancy threshold stays 0.01 (an opacity per step of (far - near) / 48), which skips
     // nothing here: the room scenes stay foggy within 600 steps (median cell 0.06 per step, the
     // untrained field 0.045). Skipping the fog costs quality: threshold 0.05 gave 31-40 samples
@@ -54,7 +60,7 @@ Json TrainPreset(const std::string& name) {
       "trajectory": {"num_virtual_cameras": 5},
       "lr_mlp_init": 1e-2, "lr_mlp_final": 3e-3, "lr_grid_final": 3e-3,
       "lr_pose_init": 5e-3, "lr_pose_final": 1e-3,
-      "lr_kernel_init": 5e-3, "lr_kernel_final": 1e-3,
+      "lr_kernel_init": 5e-3, "lr_kernel_final": 1e-3, "kernel": {"start_fraction": 0.25},
       "checkpoint_every": 200, "log_every": 10, "probe_every": 100
     })");
   }
