@@ -38,7 +38,7 @@ Json TrainPreset(const std::string& name) {
     // ray's test view fell (probe 17.2 -> 16.8 dB). Tuning seed 100 / 101, the main job's
     // configuration: start 0.006: 18.62 / 16.04 dB, 0.25: 22.45 / 20.13
     // (nerf 21.67 / 19.16, bad-nerf 22.72 / 20.39); the official rate 5e-4 with the early start:
-    // 21.50 on seed 100.
+    // 21.50 on seed 100. Reported on seed 0 (the main job): 17.30 -> 20.24 (nerf 19.53).
     // The occupancy threshold stays 0.01 (an opacity per step of (far - near) / 48), which skips
     // nothing here: the room scenes stay foggy within 600 steps (median cell 0.06 per step, the
     // untrained field 0.045). Skipping the fog costs quality: threshold 0.05 gave 31-40 samples
@@ -48,7 +48,9 @@ Json TrainPreset(const std::string& name) {
     // A step's 2048 pixels are two 16-px patches (the guide losses' SSIM windows need whole
     // patches) and 1536 scatter pixels: at equal time per step, spreading the pixels over the
     // scene gained sharp-oracle +2.7 / +1.7 dB and bad-nerf +1.6 / +1.6 over patches alone
-    // (the main job's half of it, tuning seeds 100 / 101, docs/convergence_study.md).
+    // (the main job's half of it, chosen on tuning seeds 100 / 101; reported on seed 0, the main
+    // job: sharp-oracle 21.26 -> 22.06, bad-nerf 19.48 -> 20.48, and seed 1: 20.02 -> 21.92,
+    // 18.39 -> 20.03; docs/convergence_study.md).
     return Json::parse(R"({
       "iterations": 600,
       "sampler": {"patch_size": 16, "num_patches": 2, "scatter_patch_size": 1,
