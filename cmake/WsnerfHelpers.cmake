@@ -28,14 +28,31 @@ macro(wsnerf_folder_requires folder)
   endif()
 endmacro()
 
-option(WSNERF_PCH "Precompile the ATen and JSON headers once per target (faster builds)" ON)
+option(WSNERF_PCH "Precompile the ATen and JSON headers once for the whole build (faster builds)" ON)
+
+# Parsing <ATen/ATen.h> costs ~5 s per translation unit; a precompiled header pays it once. One
+# header serves every target (REUSE_FROM): a header per target cost 278 MB each, 15 GB for the 53
+# targets, and a CI machine ran out of disk on it. Its owner is a library of one empty source,
+# made on first use with the options every target gets (sanitizers included), so GCC accepts the
+# header everywhere (-Winvalid-pch would say otherwise).
+function(wsnerf_pch_owner)
+  if(TARGET wsnerf_pch)
+    return()
+  endif()
+  set(source "${CMAKE_BINARY_DIR}/wsnerf_pch.cc")
+  file(WRITE "${source}" "// Owner of the build's one precompiled header.\n")
+  add_library(wsnerf_pch STATIC "${source}")
+  target_link_libraries(wsnerf_pch PUBLIC wsnerf_torch nlohmann_json::nlohmann_json)
+  target_precompile_headers(wsnerf_pch PRIVATE <ATen/ATen.h> <nlohmann/json.hpp>)
+  wsnerf_target_options(wsnerf_pch)
+endfunction()
 
 # Compile options for project code: warnings on, sanitizers when asked, precompiled headers.
 function(wsnerf_target_options target)
   target_compile_options(${target} PRIVATE -Wall -Wextra)
-  if(WSNERF_PCH)
-    # Parsing <ATen/ATen.h> costs ~5 s per translation unit; a precompiled header pays it once.
-    target_precompile_headers(${target} PRIVATE <ATen/ATen.h> <nlohmann/json.hpp>)
+  if(WSNERF_PCH AND NOT target STREQUAL "wsnerf_pch")
+    wsnerf_pch_owner()
+    target_precompile_headers(${target} REUSE_FROM wsnerf_pch)
   endif()
   if(WSNERF_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=${WSNERF_SANITIZE} -fno-omit-frame-pointer)

@@ -3,6 +3,7 @@
 #include <torch/optim/adam.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <random>
@@ -91,7 +92,8 @@ Json WsNerfOptionsToJson(const WsNerfOptions& o) {
                       {"mask_weight", o.update.mask_weight}}},
           {"damping", DampingOptionsToJson(o.damping)},
           {"memory", {{"window", o.memory.window}, {"use_mamba", o.memory.use_mamba}}},
-          {"cycles", GuideCycleOptionsToJson(o.cycles)}};
+          {"cycles", GuideCycleOptionsToJson(o.cycles)},
+          {"defer_refresh_while_damped", o.defer_refresh_while_damped}};
 }
 
 WsNerfOptions ReadWsNerfOptions(const Json& method_options, const std::string& context) {
@@ -133,6 +135,7 @@ WsNerfOptions ReadWsNerfOptions(const Json& method_options, const std::string& c
     m.Finish();
   }
   ReadGuideCycleOptions(r.Child("cycles"), &o.cycles);
+  r.Read("defer_refresh_while_damped", &o.defer_refresh_while_damped);
   r.Finish();
   // The ablations are defined by the variant (SPEC 6 "Ablations"), not by loose switches.
   if (o.variant == WsNerfVariant::kNoMamba) o.memory.use_mamba = false;
@@ -237,7 +240,21 @@ double WsNerfController::ScoreRewardViews(TrainerAccess& trainer) const {
   return quality_->Score(images);
 }
 
+namespace {
+
+// Seconds since `start`, and restarts it: the parts of a control step in its telemetry.
+double Lap(std::chrono::steady_clock::time_point* start) {
+  const auto now = std::chrono::steady_clock::now();
+  const double seconds = std::chrono::duration<double>(now - *start).count();
+  *start = now;
+  return seconds;
+}
+
+}  // namespace
+
 std::map<std::string, double> WsNerfController::ControlStep(TrainerAccess& trainer, int64_t step) {
+  auto clock = std::chrono::steady_clock::now();
+  std::map<std::string, double> out;
   const Crop& crop = probes_[control_steps_ % probes_.size()];
   const at::Tensor s =
       ToNchw(ToSrgb(trainer.RenderTrainCrop(crop.slot, crop.x0, crop.y0, crop.side, crop.side)).data);
@@ -249,10 +266,11 @@ std::map<std::string, double> WsNerfController::ControlStep(TrainerAccess& train
   const at::Tensor w = network_->heads->Route(h);         // [1,K]
   const at::Tensor c = network_->heads->Confidence(h);    // [1]
   const at::Tensor offset = network_->heads->Offset(h);   // [1]
+  out["ctrl_seconds_observe"] = Lap(&clock);
 
   const double quality = ScoreRewardViews(trainer);
   const double reward = has_previous_ ? quality - previous_quality_ : 0.0;
-  std::map<std::string, double> out;
+  out["ctrl_seconds_reward"] = Lap(&clock);
   if (has_previous_) {
     // Pseudo-targets from the previous outputs and the reward they earned (SPEC 6).
     const double c_star =
@@ -288,6 +306,10 @@ std::map<std::string, double> WsNerfController::ControlStep(TrainerAccess& train
   previous_routing_ = w.detach().clone();
   has_previous_ = true;
   ++control_steps_;
+  out["ctrl_seconds_update"] = Lap(&clock);
+  if (refresh_pending_ && !damped_) {
+    for (const auto& [k, v] : RefreshGuide(trainer)) out[k] = v;
+  }
 
   out["ctrl_quality"] = quality;
   out["ctrl_reward"] = reward;
@@ -309,6 +331,14 @@ std::map<std::string, double> WsNerfController::ControlStep(TrainerAccess& train
 std::vector<LossTerm> WsNerfController::ExtraLoss(const PatchBatch& batch,
                                                   const PatchRenders& renders, int64_t,
                                                   TrainerAccess&) {
+  const double weight = options_.alpha * (damped_ ? 0.0 : 1.0) * confidence_;
+  guide_computed_ = weight != 0.0;
+  if (!guide_computed_) {
+    // The term is 0 whatever the guide: building it (mask net, experts, SSIM) would change no
+    // bit of the field's gradient, only cost time. Measured: 600-step main-job run, damped
+    // from step 200, saves the guide of 400 batches.
+    return {{"loss_guide", at::zeros({}, renders.sharp.options().requires_grad(false))}};
+  }
   at::Tensor guide;
   {
     at::NoGradGuard no_grad;  // the radiance-field loss never reaches the controller
@@ -330,7 +360,6 @@ std::vector<LossTerm> WsNerfController::ExtraLoss(const PatchBatch& batch,
           : GuideLossWithScatter(renders.sharp, guide, renders.scatter_sharp,
                                  targets_->Patches(*renders.scatter));
   last_guide_loss_ = loss.item<double>();
-  const double weight = options_.alpha * (damped_ ? 0.0 : 1.0) * confidence_;
   return {{"loss_guide", weight * loss}};
 }
 
@@ -347,20 +376,36 @@ std::map<std::string, double> WsNerfController::OnSchedule(const std::string& na
   }
   if (name == "refresh" &&
       std::binary_search(boundaries_.begin(), boundaries_.end(), completed_steps)) {
-    const double change = targets_->Refresh(trainer);
-    if (options_.cycles.restart_field) trainer.ResetField(targets_->refreshes());
-    return {{"refresh_cycle", static_cast<double>(targets_->refreshes())},
-            {"refresh_d_change", change}};
+    if (options_.defer_refresh_while_damped && damped_) {
+      refresh_pending_ = true;
+      ++refreshes_deferred_;
+      return {{"refresh_deferred", 1.0}};
+    }
+    return RefreshGuide(trainer);
   }
   return {};
+}
+
+std::map<std::string, double> WsNerfController::RefreshGuide(TrainerAccess& trainer) {
+  const auto start = std::chrono::steady_clock::now();
+  const double change = targets_->Refresh(trainer);
+  if (options_.cycles.restart_field) trainer.ResetField(targets_->refreshes());
+  refresh_pending_ = false;
+  return {{"refresh_cycle", static_cast<double>(targets_->refreshes())},
+          {"refresh_d_change", change},
+          {"refresh_seconds",
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()}};
 }
 
 std::map<std::string, double> WsNerfController::Telemetry() const {
   std::map<std::string, double> t = {{"ctrl_confidence", confidence_},
                                      {"ctrl_damp", damped_ ? 1.0 : 0.0},
-                                     {"loss_guide_raw", last_guide_loss_},
                                      {"guide_refreshes", static_cast<double>(targets_->refreshes())}};
-  if (options_.variant != WsNerfVariant::kNoFusion) t["guide_mask_mean"] = last_mask_mean_;
+  // Without a guide in the last batch (its weight was 0) there is no raw loss or mask to report.
+  if (guide_computed_) {
+    t["loss_guide_raw"] = last_guide_loss_;
+    if (options_.variant != WsNerfVariant::kNoFusion) t["guide_mask_mean"] = last_mask_mean_;
+  }
   return t;
 }
 
@@ -376,6 +421,8 @@ Json WsNerfController::ResultsRecord() const {
             {"reward", quality_->record()},
             {"control_steps", control_steps_},
             {"refresh_steps", boundaries},
+            {"refreshes_done", targets_->refreshes()},
+            {"refreshes_deferred", refreshes_deferred_},
             {"final_confidence", confidence_},
             {"final_routing", routing},
             {"final_damped", damped_},
@@ -395,7 +442,8 @@ std::map<std::string, at::Tensor> WsNerfController::State() const {
   if (targets_->initialized()) targets_->AppendState("guide.", &state);
   state["held"] = at::tensor({static_cast<double>(control_steps_), has_previous_ ? 1.0 : 0.0,
                               previous_quality_, previous_confidence_, confidence_, offset_,
-                              damped_ ? 1.0 : 0.0},
+                              damped_ ? 1.0 : 0.0, refresh_pending_ ? 1.0 : 0.0,
+                              static_cast<double>(refreshes_deferred_)},
                              at::kDouble);
   state["routing"] = routing_;
   state["previous_routing"] = previous_routing_;
@@ -418,7 +466,12 @@ void WsNerfController::LoadState(const std::map<std::string, at::Tensor>& state)
   while (state.count("guide.d." + std::to_string(slots))) ++slots;
   WSNERF_USER_CHECK(slots > 0, "checkpoint lacks the ws-nerf guide images (guide.d.0)");
   targets_->LoadState("guide.", state, slots);
-  const at::Tensor held = RequireState(state, "held", {7}).to(at::kDouble);
+  // 7 entries: a checkpoint written before refreshes could be deferred (none was pending).
+  const at::Tensor& stored = RequireState(state, "held");
+  WSNERF_USER_CHECK(stored.dim() == 1 && (stored.size(0) == 7 || stored.size(0) == 9),
+                    "checkpoint hook state 'held' has shape ", stored.sizes(), ", expected [9]");
+  const at::Tensor held =
+      at::cat({stored.to(at::kDouble), at::zeros({9 - stored.size(0)}, at::kDouble)});
   control_steps_ = static_cast<int64_t>(held[0].item<double>());
   has_previous_ = held[1].item<double>() != 0;
   previous_quality_ = held[2].item<double>();
@@ -426,6 +479,8 @@ void WsNerfController::LoadState(const std::map<std::string, at::Tensor>& state)
   confidence_ = held[4].item<double>();
   offset_ = held[5].item<double>();
   damped_ = held[6].item<double>() != 0;
+  refresh_pending_ = held[7].item<double>() != 0;
+  refreshes_deferred_ = static_cast<int64_t>(held[8].item<double>());
   routing_ = RequireState(state, "routing", {1, num_experts_}).clone();
   previous_routing_ = RequireState(state, "previous_routing", {1, num_experts_}).clone();
 }

@@ -66,6 +66,11 @@ struct WsNerfOptions {
   DampingOptions damping;
   TemporalMemoryOptions memory;
   GuideCycleOptions cycles;      // D refreshes (as deepdeblurrf)
+  // A refresh of D that falls while damped waits for the control step that ends the damping.
+  // While damped the guide term is 0, so the field never sees D: the refresh (a render of every
+  // training view and Ng on each) would only move the controller's probe observations. Measured
+  // in the main job: ws-nerf damped from step 200 of 600 skipped 3 of its 4 refreshes.
+  bool defer_refresh_while_damped = true;
   void Check() const;
 };
 // Reads method_options (keys as in WsNerfOptionsToJson); unknown keys are errors.
@@ -113,6 +118,7 @@ class WsNerfController : public TrainerHooks {
   std::map<std::string, double> ControlStep(TrainerAccess& trainer, int64_t step);
   at::Tensor Observe(const at::Tensor& d, const at::Tensor& s, PhysicalFeatures* physical);
   double ScoreRewardViews(TrainerAccess& trainer) const;
+  std::map<std::string, double> RefreshGuide(TrainerAccess& trainer);
   void ChooseProbes(TrainerAccess& trainer);
 
   WsNerfOptions options_;
@@ -138,8 +144,11 @@ class WsNerfController : public TrainerHooks {
   at::Tensor routing_;               // W_t used by the guide (after damping)
   double offset_ = 0;
   bool damped_ = false;
+  bool refresh_pending_ = false;     // a boundary passed while damped (defer_refresh_while_damped)
+  int64_t refreshes_deferred_ = 0;   // boundaries that found the controller damped
   // Telemetry of the latest control step and batch.
   std::map<std::string, double> last_control_;
+  bool guide_computed_ = false;     // the last batch's guide term had a nonzero weight
   double last_guide_loss_ = 0;
   double last_mask_mean_ = 0;
 };

@@ -187,6 +187,13 @@ TEST(WsNerfController, StateResumesBitIdentically) {
   EXPECT_EQ(straight->confidence(), resumed->confidence());
   EXPECT_TRUE(at::equal(straight->routing(), resumed->routing()));
   EXPECT_TRUE(at::equal(ta.field().parameters()[0], tb.field().parameters()[0]));
+  // A checkpoint from before deferred refreshes (7 held values) still loads; 5 values do not.
+  std::map<std::string, at::Tensor> old_state = resumed->State();
+  old_state["held"] = old_state["held"].slice(0, 0, 7).clone();
+  EXPECT_NO_THROW(resumed->LoadState(old_state));
+  EXPECT_EQ(resumed->confidence(), straight->confidence());
+  old_state["held"] = old_state["held"].slice(0, 0, 5).clone();
+  EXPECT_THROW(resumed->LoadState(old_state), UserError);
   // A state with a missing key is refused with its name.
   std::map<std::string, at::Tensor> state = resumed->State();
   state.erase("held");
@@ -196,6 +203,49 @@ TEST(WsNerfController, StateResumesBitIdentically) {
   } catch (const UserError& e) {
     EXPECT_NE(std::string(e.what()).find("held"), std::string::npos) << e.what();
   }
+}
+
+// Damped from the first control step with a reward on (epsilon above any reward): the guide
+// term is 0 from then on, so deferring the boundary's refresh of D changes no bit of the field.
+TEST(WsNerfController, ARefreshWhileDampedWaitsAndTheFieldIsUnchanged) {
+  auto run = [](bool defer, const std::string& dir) {
+    WsNerfOptions o = SmallController(WsNerfVariant::kFull);
+    o.damping.epsilon = 1e30;
+    o.defer_refresh_while_damped = defer;
+    auto hooks = std::make_shared<WsNerfController>(o, StandIns(), Json::object(), "", 7);
+    Trainer trainer(BlurryScene(), SmallOptions(8), 3, dir, hooks);
+    trainer.Train();
+    return std::make_pair(hooks, trainer.field().parameters());
+  };
+  const std::string deferred_dir = wsnerf::testing::MakeTempDir("ctrl_defer");
+  auto [deferred, deferred_field] = run(true, deferred_dir);
+  auto [eager, eager_field] = run(false, wsnerf::testing::MakeTempDir("ctrl_eager"));
+  ASSERT_TRUE(deferred->damped());
+  const Json d = deferred->ResultsRecord().at("controller");
+  const Json e = eager->ResultsRecord().at("controller");
+  EXPECT_EQ(d.at("refresh_steps"), Json::array({4}));
+  EXPECT_EQ(d.at("refreshes_done"), 0);
+  EXPECT_EQ(d.at("refreshes_deferred"), 1);
+  EXPECT_EQ(e.at("refreshes_done"), 1);
+  EXPECT_EQ(e.at("refreshes_deferred"), 0);
+  ASSERT_EQ(deferred_field.size(), eager_field.size());
+  for (size_t i = 0; i < deferred_field.size(); ++i) {
+    EXPECT_TRUE(at::equal(deferred_field[i], eager_field[i])) << "field parameter " << i;
+  }
+  bool deferral_logged = false;
+  for (const Json& r : ReadTelemetry(TelemetryPath(deferred_dir))) {
+    deferral_logged = deferral_logged || r.contains("refresh_deferred");
+    if (r.value("event", "") == "control") {
+      for (const char* key : {"ctrl_seconds_observe", "ctrl_seconds_reward", "ctrl_seconds_update"})
+        EXPECT_GE(r.at(key).get<double>(), 0.0) << key;
+    }
+    // Training lines after damping started: the guide term is exactly 0 and not built.
+    if (!r.contains("event") && r.at("step").get<int64_t>() > 4 && r.contains("loss_guide")) {
+      EXPECT_EQ(r.at("loss_guide").get<double>(), 0.0) << r;
+      EXPECT_FALSE(r.contains("loss_guide_raw")) << r;
+    }
+  }
+  EXPECT_TRUE(deferral_logged);
 }
 
 TEST(WsNerfController, OptionsReadStrictlyAndVariantsAreNamed) {
