@@ -48,6 +48,8 @@ void MatrixSpec::Check() const {
   WSNERF_USER_CHECK(!datasets.empty(), "matrix '", name, "': no datasets");
   WSNERF_USER_CHECK(!methods.empty(), "matrix '", name, "': no methods");
   WSNERF_USER_CHECK(!seeds.empty(), "matrix '", name, "': no seeds");
+  WSNERF_USER_CHECK(test_scenes >= 0, "matrix '", name, "': test_scenes must be >= 0 (got ",
+                    test_scenes, ")");
   TrainPreset(preset);  // throws for an unknown preset
   for (const std::string& method : methods) CheckMethodName(method);
   for (const auto& [method, list] : method_overrides) {
@@ -81,6 +83,7 @@ MatrixSpec ParseMatrix(const Json& json, const std::string& source, const std::s
   reader.Read("methods", &spec.methods);
   reader.Read("overrides", &spec.overrides);
   reader.Read("protocol", &spec.protocol);
+  reader.Read("test_scenes", &spec.test_scenes);
   const auto read_seeds = [&](JsonObjectReader& from, const std::string& key, const std::string& where) {
     std::vector<int> seeds;
     from.Read(key, &seeds);
@@ -164,6 +167,7 @@ Json MatrixToJson(const MatrixSpec& spec) {
   Json j = {{"name", spec.name},       {"preset", spec.preset},       {"methods", spec.methods},
             {"seeds", spec.seeds},     {"overrides", spec.overrides}, {"protocol", spec.protocol},
             {"datasets", Json::array()}};
+  if (spec.test_scenes > 0) j["test_scenes"] = spec.test_scenes;
   for (const MatrixDataset& d : spec.datasets) {
     Json dataset = {{"name", d.name}, {"root", d.root}};
     if (!d.scenes.empty()) dataset["scenes"] = d.scenes;

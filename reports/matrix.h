@@ -60,6 +60,10 @@ struct MatrixSpec {
   std::map<std::string, std::vector<uint64_t>> method_seeds;
   const std::vector<uint64_t>& SeedsOf(const std::string& method) const;
   std::string protocol = "auto";
+  // For `wsnerf quick --matrix`: test scenes per split that its data stage generates (0 = the
+  // preset's). Scene k is the same scene whatever the count (its seed is the data seed, split
+  // and k), so a matrix of 3 scenes extends the main job's one.
+  int test_scenes = 0;
   // Methods named "external:<name>" run the official code of <name> through
   // baselines_adapters/ (export -> run -> import); their options, keyed by that method name.
   std::map<std::string, ExternalMethodOptions> external;

@@ -216,6 +216,25 @@ TEST_F(MatrixTest, OfficialCpuMatrixRunsEachOfficialProgramOnceBesideThreeNative
   EXPECT_EQ(spec.SeedsOf("deblur-nerf"), spec.seeds);
 }
 
+// configs/matrices/reference.json (issue 26's reference matrix): 3 test scenes x 2 seeds = 6
+// pairs per split, enough for the paired sign-flip test to reach 5%; test_scenes is checked and
+// round-tripped (written only when given).
+TEST_F(MatrixTest, ReferenceMatrixHasSixPairsPerSplitAtTheMainJobsBudget) {
+  const MatrixSpec spec =
+      ReadMatrixFile(std::string(WSNERF_SOURCE_DIR) + "/configs/matrices/reference.json", "/x");
+  EXPECT_EQ(spec.test_scenes, 3);
+  EXPECT_EQ(spec.seeds.size() * static_cast<size_t>(spec.test_scenes), 6u);
+  EXPECT_EQ(spec.methods.size(), 9u);
+  ASSERT_EQ(spec.datasets.size(), 2u);
+  EXPECT_EQ(spec.datasets[0].name, "motion");
+  EXPECT_EQ(spec.datasets[1].name, "defocus");
+  EXPECT_EQ(ParseMatrix(MatrixToJson(spec), "back.json", "/x").test_scenes, 3);
+  EXPECT_FALSE(MatrixToJson(ParseMatrix(Valid(), "m.json", dir_)).contains("test_scenes"));
+  Json bad = Valid();
+  bad["test_scenes"] = -1;
+  EXPECT_NE(ErrorOf(bad).find("test_scenes must be >= 0"), std::string::npos) << ErrorOf(bad);
+}
+
 TEST_F(MatrixTest, MatrixJsonRoundTrips) {
   MatrixSpec spec = ParseMatrix(Valid(), "m.json", dir_);
   spec.datasets[0].methods = {"nerf"};

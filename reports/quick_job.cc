@@ -59,9 +59,9 @@ const std::vector<std::string> kQuickBudgetOverrides = {
 
 void Stage(const char* name, const char* what) { std::printf("\n== %s: %s\n", name, what); }
 
-void GenerateData(const QuickJobOptions& options, const fs::path& data) {
+void GenerateData(const QuickJobOptions& options, const fs::path& data, int test_scenes) {
   Stage("generate", "BlurRF-like scenes of the quick preset (motion, defocus, sb, real)");
-  if (GeneratedDataMatches(data.string(), options.preset, options.data_seed)) {
+  if (GeneratedDataMatches(data.string(), options.preset, options.data_seed, test_scenes)) {
     std::printf("data already generated (%s/generator.json matches preset %s, seed %llu): kept\n",
                 data.c_str(), options.preset.c_str(),
                 static_cast<unsigned long long>(options.data_seed));
@@ -70,6 +70,7 @@ void GenerateData(const QuickJobOptions& options, const fs::path& data) {
   GeneratorOptions generator;
   generator.preset = options.preset;
   generator.seed = options.data_seed;
+  if (test_scenes > 0) generator.test_scenes = test_scenes;
   generator.out_dir = data.string();
   const GeneratorResult result = Generate(generator);
   std::printf("generated %zu scenes in %s; preview: %s\n", result.scenes.size(),
@@ -170,7 +171,7 @@ void UseExecutors(const std::string& executors_dir, MatrixSpec* spec) {
 }
 
 bool GeneratedDataMatches(const std::string& data_dir, const std::string& preset,
-                          uint64_t data_seed) {
+                          uint64_t data_seed, int test_scenes) {
   const fs::path stamp = fs::path(data_dir) / "generator.json";
   if (!fs::exists(stamp)) return false;
   const Json j = ReadJsonFile(stamp.string());
@@ -178,7 +179,9 @@ bool GeneratedDataMatches(const std::string& data_dir, const std::string& preset
   // lacks both and is generated again.
   return j.value("seed", uint64_t{0}) == data_seed && j.contains("preset") &&
          j["preset"].is_object() && j["preset"].value("name", "") == preset &&
-         j["preset"].value("real_scale", 0) == GetGeneratorPreset(preset).real_scale;
+         j["preset"].value("real_scale", 0) == GetGeneratorPreset(preset).real_scale &&
+         j["preset"].value("test_scenes", -1) ==
+             (test_scenes > 0 ? test_scenes : GetGeneratorPreset(preset).test_scenes);
 }
 
 QuickJobResult RunQuickJob(const QuickJobOptions& options) {
@@ -186,11 +189,11 @@ QuickJobResult RunQuickJob(const QuickJobOptions& options) {
   Progress timer("quick", 0);
   const fs::path root = fs::absolute(options.out_dir);
   std::printf("wsnerf quick: output in %s\n", root.c_str());
-  GenerateData(options, root / "data");
-
   MatrixSpec spec = options.matrix_path.empty()
                         ? QuickMatrix(options.preset, root.string())
                         : ReadMatrixFile(options.matrix_path, root.string());
+  GenerateData(options, root / "data", spec.test_scenes);
+
   // Every method of the matrix runs or the job stops: a method that cannot run in this build is
   // an error naming it (FindMethod), never a silently shorter table.
   CheckMatrixMethodsRun(spec);

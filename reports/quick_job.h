@@ -53,8 +53,9 @@ void CheckMatrixMethodsRun(const MatrixSpec& spec);
 // method_options.executors=DIR).
 void UseExecutors(const std::string& executors_dir, MatrixSpec* spec);
 
-// True when data_dir/generator.json records this preset and seed (the data is then kept).
+// True when data_dir/generator.json records this preset, seed and number of test scenes per
+// split (test_scenes 0: the preset's); the data is then kept.
 bool GeneratedDataMatches(const std::string& data_dir, const std::string& preset,
-                          uint64_t data_seed);
+                          uint64_t data_seed, int test_scenes = 0);
 
 }  // namespace wsnerf

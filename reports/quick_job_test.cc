@@ -55,6 +55,11 @@ TEST(QuickJobTest, TheQuickPresetRunsWithTheBudgetOverridesAndTheMatrixFilesAgre
     EXPECT_EQ(spec.preset, "quick") << file;
     EXPECT_EQ(spec.overrides, QuickBudgetOverrides()) << file;
   }
+  // reference.json is the main job's configuration on 3 scenes x 2 seeds (its own --out).
+  const MatrixSpec reference = ReadMatrixFile(
+      std::string(WSNERF_SOURCE_DIR) + "/configs/matrices/reference.json", "/x");
+  EXPECT_EQ(reference.preset, "quick");
+  EXPECT_EQ(reference.overrides, QuickBudgetOverrides());
   // quick_preset.json reproduces the README's seed tables at the preset itself: another name,
   // or its runs would supersede the main job's.
   const MatrixSpec preset = ReadMatrixFile(
@@ -140,10 +145,16 @@ TEST(QuickJobTest, GeneratedDataIsKeptOnlyForTheSamePresetAndSeed) {
   WriteJsonFile(dir + "/generator.json", Json{{"seed", 3}, {"preset", {{"name", "quick"}}}});
   EXPECT_FALSE(GeneratedDataMatches(dir, "quick", 3));
   WriteJsonFile(dir + "/generator.json",
-                Json{{"seed", 3}, {"preset", {{"name", "quick"}, {"real_scale", 1}}}});
+                Json{{"seed", 3}, {"preset", {{"name", "quick"}, {"real_scale", 1}, {"test_scenes", 1}}}});
   EXPECT_TRUE(GeneratedDataMatches(dir, "quick", 3));
+  EXPECT_TRUE(GeneratedDataMatches(dir, "quick", 3, 1));
+  EXPECT_FALSE(GeneratedDataMatches(dir, "quick", 3, 3));  // a matrix that needs 3 test scenes
   EXPECT_FALSE(GeneratedDataMatches(dir, "quick", 0));
   EXPECT_FALSE(GeneratedDataMatches(dir, "tiny", 3));
+  WriteJsonFile(dir + "/generator.json",
+                Json{{"seed", 3}, {"preset", {{"name", "quick"}, {"real_scale", 1}, {"test_scenes", 3}}}});
+  EXPECT_TRUE(GeneratedDataMatches(dir, "quick", 3, 3));
+  EXPECT_FALSE(GeneratedDataMatches(dir, "quick", 3));
   WriteJsonFile(dir + "/generator.json", Json{{"seed", 3}, {"preset", "quick"}});
   EXPECT_FALSE(GeneratedDataMatches(dir, "quick", 3));  // not the generator's layout: regenerate
   std::filesystem::remove_all(dir);

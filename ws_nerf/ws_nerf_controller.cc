@@ -64,6 +64,8 @@ void WsNerfOptions::Check() const {
                     probe_crop);
   WSNERF_USER_CHECK(probe_crops >= 1, "ws-nerf probe_crops must be >= 1");
   WSNERF_USER_CHECK(reward_views >= 1, "ws-nerf reward_views must be >= 1");
+  WSNERF_USER_CHECK(reward_crop > 0 && reward_crop <= 1, "ws-nerf reward_crop must be in (0, 1], got ",
+                    reward_crop);
   WSNERF_USER_CHECK(learning_rate > 0, "ws-nerf learning_rate must be > 0");
   reward.Check();
   update.Check();
@@ -81,6 +83,7 @@ Json WsNerfOptionsToJson(const WsNerfOptions& o) {
           {"probe_crop", o.probe_crop},
           {"probe_crops", o.probe_crops},
           {"reward_views", o.reward_views},
+          {"reward_crop", o.reward_crop},
           {"learning_rate", o.learning_rate},
           {"dinov2_weights", o.dinov2_weights},
           {"reward", {{"scorer", o.reward.scorer},
@@ -110,6 +113,7 @@ WsNerfOptions ReadWsNerfOptions(const Json& method_options, const std::string& c
   r.Read("probe_crop", &o.probe_crop);
   r.Read("probe_crops", &o.probe_crops);
   r.Read("reward_views", &o.reward_views);
+  r.Read("reward_crop", &o.reward_crop);
   r.Read("learning_rate", &o.learning_rate);
   r.Read("dinov2_weights", &o.dinov2_weights);
   {
@@ -141,6 +145,18 @@ WsNerfOptions ReadWsNerfOptions(const Json& method_options, const std::string& c
   if (o.variant == WsNerfVariant::kNoMamba) o.memory.use_mamba = false;
   o.Check();
   return o;
+}
+
+std::array<int, 4> RewardCropRect(int width, int height, double crop, int block) {
+  WSNERF_CHECK(width >= 1 && height >= 1 && crop > 0 && crop <= 1 && block >= 1,
+               "RewardCropRect: bad arguments");
+  if (crop >= 1) return {0, 0, width, height};
+  auto side = [&](int full) {
+    const int wanted = static_cast<int>(std::floor(crop * full));
+    return std::min(full, std::max(block, wanted / block * block));
+  };
+  const int w = side(width), h = side(height);
+  return {(width - w) / 2, (height - h) / 2, w, h};
 }
 
 ControllerNetwork::ControllerNetwork(const WsNerfOptions& options, int semantic_dim) {
@@ -212,6 +228,9 @@ void WsNerfController::ChooseProbes(TrainerAccess& trainer) {
   reward_slots_.clear();
   const int n = std::min(options_.reward_views, slots);
   for (int k = 0; k < n; ++k) reward_slots_.push_back(k * slots / n);
+  // Whole NIQE blocks only: pixels past the last block would be rendered for nothing.
+  const int block = options_.reward.scorer == "niqe" ? options_.reward.niqe_block_size : 1;
+  reward_rect_ = RewardCropRect(camera.width, camera.height, options_.reward_crop, block);
 }
 
 void WsNerfController::OnStart(TrainerAccess& trainer) {
@@ -236,7 +255,10 @@ at::Tensor WsNerfController::Observe(const at::Tensor& d, const at::Tensor& s,
 
 double WsNerfController::ScoreRewardViews(TrainerAccess& trainer) const {
   std::vector<at::Tensor> images;
-  for (int slot : reward_slots_) images.push_back(ToSrgb(trainer.RenderTrainCrop(slot)).data);
+  const auto [x0, y0, w, h] = reward_rect_;
+  for (int slot : reward_slots_) {
+    images.push_back(ToSrgb(trainer.RenderTrainCrop(slot, x0, y0, w, h)).data);
+  }
   return quality_->Score(images);
 }
 
@@ -420,6 +442,7 @@ Json WsNerfController::ResultsRecord() const {
             {"options", WsNerfOptionsToJson(options_)},
             {"reward", quality_->record()},
             {"control_steps", control_steps_},
+            {"reward_rect", reward_rect_},
             {"refresh_steps", boundaries},
             {"refreshes_done", targets_->refreshes()},
             {"refreshes_deferred", refreshes_deferred_},

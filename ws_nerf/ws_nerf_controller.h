@@ -12,6 +12,7 @@
 // trainer's: blur model on, trajectory regularisation weight). D comes from the 2D executors
 // and is refreshed like DeepDeblurRF's (guide_targets.h).
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -53,6 +54,10 @@ struct WsNerfOptions {
   int probe_crop = 112;          // probe crop side (a multiple of 14; shrunk to fit the image)
   int probe_crops = 4;           // size of the fixed rotating set of probe crops
   int reward_views = 4;          // fixed training views scored by Q for the reward
+  // Side of the centred crop of each reward view that Q scores, as a fraction of the view's
+  // sides (rounded down to whole NIQE blocks); 1 = the whole view. The reward renders were most
+  // of the hooks' time (0.55 of 0.7 s per control step in the main job).
+  double reward_crop = 1.0;
   double learning_rate = 6e-4;   // Adam of the controller's networks
   std::string dinov2_weights;    // file; "" = models dir's dinov2_vits14.safetensors or random-init
   // Q: -NIQE pooled over the reward views, with the pristine model fitted at 32-pixel blocks on
@@ -76,6 +81,11 @@ struct WsNerfOptions {
 // Reads method_options (keys as in WsNerfOptionsToJson); unknown keys are errors.
 WsNerfOptions ReadWsNerfOptions(const Json& method_options, const std::string& context);
 Json WsNerfOptionsToJson(const WsNerfOptions& options);
+
+// The centred part of a width x height reward view that Q scores: `crop` of each side, rounded
+// down to whole blocks of `block` pixels (at least one block, at most the view); crop 1 gives
+// the whole view. {x0, y0, w, h}.
+std::array<int, 4> RewardCropRect(int width, int height, double crop, int block);
 
 // The controller's trainable networks (one module, one Adam).
 class ControllerNetwork : public torch::nn::Module {
@@ -132,6 +142,7 @@ class WsNerfController : public TrainerHooks {
   Damping damping_;
   std::vector<Crop> probes_;
   std::vector<int> reward_slots_;
+  std::array<int, 4> reward_rect_{};  // {x0, y0, w, h} of each reward view that Q scores
   std::vector<int64_t> boundaries_;
   int num_experts_ = 3;
   // Held between control steps (checkpointed).

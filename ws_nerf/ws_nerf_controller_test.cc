@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "core/error.h"
 #include "core/testing.h"
 #include "engine/field/field.h"
@@ -246,6 +248,42 @@ TEST(WsNerfController, ARefreshWhileDampedWaitsAndTheFieldIsUnchanged) {
     }
   }
   EXPECT_TRUE(deferral_logged);
+}
+
+// reward_crop: Q scores the centred crop of each reward view (half of each side here; the
+// ONNX scorer has no block size to round to), and still rewards change exactly.
+TEST(WsNerfController, TheRewardScoresACentredCropOfEachRewardView) {
+  WsNerfOptions o = SmallController(WsNerfVariant::kFull);
+  o.reward_crop = 0.5;
+  auto hooks = std::make_shared<WsNerfController>(o, StandIns(), Json::object(), "", 7);
+  const std::string dir = wsnerf::testing::MakeTempDir("ctrl_reward_crop");
+  Trainer trainer(BlurryScene(), SmallOptions(4), 1, dir, hooks);
+  trainer.Train();
+  const Camera& camera = BlurryScene().views[0].camera;
+  const int w = camera.width / 2, h = camera.height / 2;
+  EXPECT_EQ(hooks->ResultsRecord().at("controller").at("reward_rect"),
+            Json::array({(camera.width - w) / 2, (camera.height - h) / 2, w, h}));
+  auto whole = MakeController(WsNerfVariant::kFull);
+  Trainer whole_trainer(BlurryScene(), SmallOptions(4), 1, "", whole);
+  whole_trainer.Train();
+  EXPECT_EQ(whole->ResultsRecord().at("controller").at("reward_rect"),
+            Json::array({0, 0, camera.width, camera.height}));
+  // The quick preset's 192x128 views with 32-px NIQE blocks: 3 x 2 whole blocks in the middle.
+  EXPECT_EQ(RewardCropRect(192, 128, 0.5, 32), (std::array<int, 4>{48, 32, 96, 64}));
+  EXPECT_EQ(RewardCropRect(200, 130, 0.5, 32), (std::array<int, 4>{52, 33, 96, 64}));
+  EXPECT_EQ(RewardCropRect(192, 128, 0.1, 32), (std::array<int, 4>{80, 48, 32, 32}));
+  EXPECT_EQ(RewardCropRect(20, 20, 0.5, 32), (std::array<int, 4>{0, 0, 20, 20}));
+  EXPECT_EQ(RewardCropRect(192, 128, 1.0, 32), (std::array<int, 4>{0, 0, 192, 128}));
+  std::vector<double> quality;
+  for (const Json& r : ReadTelemetry(TelemetryPath(dir))) {
+    if (r.value("event", "") == "control") quality.push_back(r.at("ctrl_quality"));
+  }
+  ASSERT_EQ(quality.size(), 2u);
+  EXPECT_TRUE(std::isfinite(quality[0]) && std::isfinite(quality[1]));
+  o.reward_crop = 0;
+  EXPECT_THROW(o.Check(), UserError);
+  o.reward_crop = 1.5;
+  EXPECT_THROW(o.Check(), UserError);
 }
 
 TEST(WsNerfController, OptionsReadStrictlyAndVariantsAreNamed) {
