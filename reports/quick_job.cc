@@ -57,6 +57,14 @@ constexpr const char* kQuickMatrix = R"({
 const std::vector<std::string> kQuickBudgetOverrides = {
     "sampler.num_patches=1", "sampler.scatter_patches=768", "render.max_samples_per_ray=32"};
 
+// ws-nerf's reward scores the centred half of each side of its 4 reward views (3 x 2 NIQE
+// blocks of 32 px instead of 6 x 4): the reward renders were 13.2 of the 23.9 s of hooks in
+// the main job's ws-nerf run. On the tuning seeds 100 / 101 (quick motion scene, the job's
+// configuration): test PSNR 22.594 -> 22.626 and 20.341 -> 20.326 dB; the damping, which
+// triggers when the reward's EMA falls under 1 NIQE point per control step, started 2 control
+// steps earlier on seed 100 (its first EMA 1.10 vs 0.98) and 2 later on seed 101.
+const std::vector<std::string> kQuickWsNerfOverrides = {"method_options.reward_crop=0.5"};
+
 void Stage(const char* name, const char* what) { std::printf("\n== %s: %s\n", name, what); }
 
 void GenerateData(const QuickJobOptions& options, const fs::path& data, int test_scenes) {
@@ -125,12 +133,19 @@ void QuickJobOptions::Check() const {
 }
 
 const std::vector<std::string>& QuickBudgetOverrides() { return kQuickBudgetOverrides; }
+const std::vector<std::string>& QuickWsNerfOverrides() { return kQuickWsNerfOverrides; }
 
 MatrixSpec QuickMatrix(const std::string& preset, const std::string& out_dir) {
   Json embedded = Json::parse(kQuickMatrix);
   embedded["name"] = preset;
   embedded["preset"] = preset;
-  if (preset == "quick") embedded["overrides"] = kQuickBudgetOverrides;
+  if (preset == "quick") {
+    embedded["overrides"] = kQuickBudgetOverrides;
+    for (const Json& method : embedded["methods"]) {
+      const std::string name = method.get<std::string>();
+      if (name.rfind("ws-nerf", 0) == 0) embedded["method_overrides"][name] = kQuickWsNerfOverrides;
+    }
+  }
   return ParseMatrix(embedded, "embedded quick matrix", out_dir);
 }
 

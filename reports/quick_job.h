@@ -38,11 +38,14 @@ QuickJobResult RunQuickJob(const QuickJobOptions& options);
 
 // The embedded default matrix for `preset` (its name and preset are the preset's), with dataset
 // roots relative to out_dir. For the quick preset it carries QuickBudgetOverrides() for every
-// job (tiny is already small).
+// job and QuickWsNerfOverrides() for the ws-nerf methods (tiny is already small).
 MatrixSpec QuickMatrix(const std::string& preset, const std::string& out_dir);
 // What the main job changes of the quick training preset to fit its time and memory bar
 // (fewer pixels per step, fewer samples per ray); the quick matrix files carry the same.
 const std::vector<std::string>& QuickBudgetOverrides();
+// What the main job changes of ws-nerf and its ablations (method_overrides): the reward scores
+// the centred half of each reward view's sides; the quick matrix files carry the same.
+const std::vector<std::string>& QuickWsNerfOverrides();
 
 // Methods that train towards the 2D executors' estimates (deepdeblurrf, ws-nerf and ablations).
 bool NeedsExecutors(const std::string& method);

@@ -48,18 +48,33 @@ TEST(QuickJobTest, TheQuickPresetRunsWithTheBudgetOverridesAndTheMatrixFilesAgre
   // quick_table2.json and full.json extend the main job's runs (same matrix name, so its done
   // cells are kept): with other overrides their seed-0 cells would be another configuration in
   // the same run folders.
+  // Every ws-nerf method of them carries the job's reward crop, and nothing else has overrides.
+  auto expect_job_method_overrides = [](const MatrixSpec& spec, const std::string& what) {
+    for (const std::string& m : spec.methods) {
+      if (m.rfind("ws-nerf", 0) == 0) {
+        ASSERT_EQ(spec.method_overrides.count(m), 1u) << what << " " << m;
+        EXPECT_EQ(spec.method_overrides.at(m), QuickWsNerfOverrides()) << what << " " << m;
+      } else {
+        EXPECT_EQ(spec.method_overrides.count(m), 0u) << what << " " << m;
+      }
+    }
+  };
+  expect_job_method_overrides(QuickMatrix("quick", "/x"), "embedded");
+  EXPECT_TRUE(QuickMatrix("tiny", "/x").method_overrides.empty());
   for (const char* file : {"quick_table2.json", "full.json"}) {
     const MatrixSpec spec =
         ReadMatrixFile(std::string(WSNERF_SOURCE_DIR) + "/configs/matrices/" + file, "/x");
     EXPECT_EQ(spec.name, "quick") << file;
     EXPECT_EQ(spec.preset, "quick") << file;
     EXPECT_EQ(spec.overrides, QuickBudgetOverrides()) << file;
+    expect_job_method_overrides(spec, file);
   }
   // reference.json is the main job's configuration on 3 scenes x 2 seeds (its own --out).
   const MatrixSpec reference = ReadMatrixFile(
       std::string(WSNERF_SOURCE_DIR) + "/configs/matrices/reference.json", "/x");
   EXPECT_EQ(reference.preset, "quick");
   EXPECT_EQ(reference.overrides, QuickBudgetOverrides());
+  expect_job_method_overrides(reference, "reference.json");
   // quick_preset.json reproduces the README's seed tables at the preset itself: another name,
   // or its runs would supersede the main job's.
   const MatrixSpec preset = ReadMatrixFile(
