@@ -62,7 +62,9 @@ const std::vector<std::string> kQuickBudgetOverrides = {
 // the main job's ws-nerf run. On the tuning seeds 100 / 101 (quick motion scene, the job's
 // configuration): test PSNR 22.594 -> 22.626 and 20.341 -> 20.326 dB; the damping, which
 // triggers when the reward's EMA falls under 1 NIQE point per control step, started 2 control
-// steps earlier on seed 100 (its first EMA 1.10 vs 0.98) and 2 later on seed 101.
+// steps earlier on seed 100 (its first EMA 1.10 vs 0.98) and 2 later on seed 101. Reported on
+// seed 0 (this job, 549ac0f): ws-nerf 20.313 -> 20.334, its ablations +0.01..+0.07 dB, hooks
+// 24% -> 14.7% of its training time; on seed 1: the same run bit for bit (19.9026 dB).
 const std::vector<std::string> kQuickWsNerfOverrides = {"method_options.reward_crop=0.5"};
 
 void Stage(const char* name, const char* what) { std::printf("\n== %s: %s\n", name, what); }

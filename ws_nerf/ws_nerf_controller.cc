@@ -357,8 +357,8 @@ std::vector<LossTerm> WsNerfController::ExtraLoss(const PatchBatch& batch,
   guide_computed_ = weight != 0.0;
   if (!guide_computed_) {
     // The term is 0 whatever the guide: building it (mask net, experts, SSIM) would change no
-    // bit of the field's gradient, only cost time. Measured: 600-step main-job run, damped
-    // from step 200, saves the guide of 400 batches.
+    // bit of the field's gradient, only cost time (in the main job damping starts at step
+    // 125-200 of 600, so this skips most batches' guide).
     return {{"loss_guide", at::zeros({}, renders.sharp.options().requires_grad(false))}};
   }
   at::Tensor guide;
@@ -409,14 +409,13 @@ std::map<std::string, double> WsNerfController::OnSchedule(const std::string& na
 }
 
 std::map<std::string, double> WsNerfController::RefreshGuide(TrainerAccess& trainer) {
-  const auto start = std::chrono::steady_clock::now();
+  auto clock = std::chrono::steady_clock::now();
   const double change = targets_->Refresh(trainer);
   if (options_.cycles.restart_field) trainer.ResetField(targets_->refreshes());
   refresh_pending_ = false;
   return {{"refresh_cycle", static_cast<double>(targets_->refreshes())},
           {"refresh_d_change", change},
-          {"refresh_seconds",
-           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()}};
+          {"refresh_seconds", Lap(&clock)}};
 }
 
 std::map<std::string, double> WsNerfController::Telemetry() const {

@@ -74,7 +74,7 @@ struct WsNerfOptions {
   // A refresh of D that falls while damped waits for the control step that ends the damping.
   // While damped the guide term is 0, so the field never sees D: the refresh (a render of every
   // training view and Ng on each) would only move the controller's probe observations. Measured
-  // in the main job: ws-nerf damped from step 200 of 600 skipped 3 of its 4 refreshes.
+  // in the main job (2385a6d): ws-nerf damped from step 200 of 600 skipped 3 of its 4 refreshes.
   bool defer_refresh_while_damped = true;
   void Check() const;
 };
