@@ -51,6 +51,10 @@ Json TrainPreset(const std::string& name) {
     // (the main job's half of it, chosen on tuning seeds 100 / 101; reported on seed 0, the main
     // job: sharp-oracle 21.26 -> 22.06, bad-nerf 19.48 -> 20.48, and seed 1: 20.02 -> 21.92,
     // 18.39 -> 20.03; docs/convergence_study.md).
+    // The initial rates are 2x the defaults' (grid 1e-2, MLP 1e-2 before): on tuning seeds 100 /
+    // 101 every method gained, sharp-oracle +0.34 / +0.31 dB, bad-nerf +0.29 / +0.20, ws-nerf
+    // +0.29 / +0.12, deblur-nerf +0.09 / +0.21, deepdeblurrf +0.19 / +0.11, nerf +0.02 / +0.07,
+    // at no cost in time (docs/convergence_study.md section 4).
     return Json::parse(R"({
       "iterations": 600,
       "sampler": {"patch_size": 16, "num_patches": 2, "scatter_patch_size": 1,
@@ -60,7 +64,7 @@ Json TrainPreset(const std::string& name) {
       "render": {"max_samples_per_ray": 48, "stratified": true, "random_background": true},
       "occupancy": {"resolution": 64, "warmup_steps": 64, "update_every": 16},
       "trajectory": {"num_virtual_cameras": 5},
-      "lr_mlp_init": 1e-2, "lr_mlp_final": 3e-3, "lr_grid_final": 3e-3,
+      "lr_mlp_init": 2e-2, "lr_mlp_final": 3e-3, "lr_grid_init": 2e-2, "lr_grid_final": 3e-3,
       "lr_pose_init": 5e-3, "lr_pose_final": 1e-3,
       "lr_kernel_init": 5e-3, "lr_kernel_final": 1e-3, "kernel": {"start_fraction": 0.25},
       "checkpoint_every": 200, "log_every": 10, "probe_every": 100
