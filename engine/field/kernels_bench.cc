@@ -15,6 +15,7 @@
 #include <benchmark/benchmark.h>
 #include <torch/csrc/autograd/autograd.h>
 
+#include <cstdint>
 #include <cstdio>
 #include <map>
 #include <string>
@@ -54,10 +55,21 @@ HashEncodingOptions BenchEncoding() {
   return o;
 }
 
+// The quick training preset's encoding (engine/trainer/train_presets.cc): 12 levels of 2^16.
+HashEncodingOptions QuickEncoding() {
+  HashEncodingOptions o;
+  o.num_levels = 12;
+  o.log2_table_size = 16;
+  o.max_resolution = 1024;
+  return o;
+}
+
+// range(0): 0 = BenchEncoding, 1 = QuickEncoding.
 template <bool kFused>
 void BM_HashEncodingFwdBwd(benchmark::State& state) {
   at::manual_seed(0);
-  const HashGridLayout layout = MakeHashGridLayout(BenchEncoding());
+  const HashGridLayout layout =
+      MakeHashGridLayout(state.range(0) == 1 ? QuickEncoding() : BenchEncoding());
   at::Tensor table = InitHashTable(layout, 1e-4).requires_grad_(true);
   at::Tensor x = RaySamplePositions().requires_grad_(true);
   at::Tensor g = at::randn({kSamples, layout.num_levels * layout.features_per_level});
@@ -67,6 +79,52 @@ void BM_HashEncodingFwdBwd(benchmark::State& state) {
     benchmark::DoNotOptimize(grads[1].data_ptr());
   }
   Report(state, kSamples);
+}
+
+// The machine's limit for the hash encoding's memory pattern: rows of 8 bytes (F = 2 floats) at
+// random in a table of range(0) rows (2^17: one level of the bench's encoding, 1 MB; 2^21: 16 MB,
+// all its levels), indices precomputed and streamed, each row prefetched 64 accesses ahead as the
+// kernels do. range(1): 0 = read (the forward's gather and the position gradient), 1 = add into
+// the row (the backward's scatter). Reports row accesses per second over both threads.
+void BM_RandomRowAccess(benchmark::State& state) {
+  const int64_t rows = state.range(0);
+  const bool write = state.range(1) == 1;
+  constexpr int64_t kAccesses = int64_t(1) << 22;
+  constexpr int64_t kAhead = 64;
+  std::vector<float> table(2 * rows, 1.0f);
+  std::vector<uint32_t> index(kAccesses);
+  uint64_t x = 88172645463325252ull;  // xorshift64: cheap, reproducible
+  for (uint32_t& i : index) {
+    x ^= x << 13;
+    x ^= x >> 7;
+    x ^= x << 17;
+    i = uint32_t(x % uint64_t(rows));
+  }
+  float* t = table.data();
+  const uint32_t* idx = index.data();
+  std::vector<float> sums(64, 0.0f);
+  for (auto _ : state) {
+    at::parallel_for(0, kAccesses, 1 << 16, [&](int64_t begin, int64_t end) {
+      // Eight sums, so that the reads are not serialised by one chain of float additions.
+      float sum[8] = {};
+      for (int64_t i = begin; i < end; ++i) {
+        if (i + kAhead < end) __builtin_prefetch(t + 2 * idx[i + kAhead], write ? 1 : 0, 1);
+        float* row = t + 2 * idx[i];
+        if (write) {
+          row[0] += 1e-7f;
+          row[1] += 1e-7f;
+        } else {
+          sum[i & 7] += row[0];
+          sum[(i + 4) & 7] += row[1];
+        }
+      }
+      for (float v : sum) sums[at::get_thread_num() % 64] += v;
+    });
+    benchmark::DoNotOptimize(sums.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["rows_per_s"] =
+      benchmark::Counter(double(kAccesses), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 template <bool kFused>
@@ -208,8 +266,13 @@ void Register(const char* name, void (*fn)(benchmark::State&), std::vector<int64
 void RegisterAll() {
   Register("gemm_fp32", BM_Gemm, {32});
   Register("gemm_bf16", BM_Gemm, {16});
-  Register("hash_encoding_fused", BM_HashEncodingFwdBwd<true>, {});
-  Register("hash_encoding_reference", BM_HashEncodingFwdBwd<false>, {});
+  Register("hash_encoding_fused", BM_HashEncodingFwdBwd<true>, {0});
+  Register("hash_encoding_reference", BM_HashEncodingFwdBwd<false>, {0});
+  Register("hash_encoding_quick_fused", BM_HashEncodingFwdBwd<true>, {1});
+  Register("random_rows_read_1mb", BM_RandomRowAccess, {int64_t(1) << 17, 0});
+  Register("random_rows_add_1mb", BM_RandomRowAccess, {int64_t(1) << 17, 1});
+  Register("random_rows_read_16mb", BM_RandomRowAccess, {int64_t(1) << 21, 0});
+  Register("random_rows_add_16mb", BM_RandomRowAccess, {int64_t(1) << 21, 1});
   Register("compositing_fused", BM_CompositingFwdBwd<true>, {});
   Register("compositing_reference", BM_CompositingFwdBwd<false>, {});
   Register("mlp_fp32", BM_MlpFwdBwd, {32});
@@ -238,7 +301,7 @@ class KernelReporter : public JsonLineReporter {
     const double cpu_seconds = run.GetAdjustedCPUTime() / unit;
     std::string line = "{\"bench\":\"" + name + "\",\"seconds_per_iter\":" + Fixed(seconds, 6) +
                        ",\"cpu_seconds_per_iter\":" + Fixed(cpu_seconds, 6);
-    for (const char* key : {"samples_per_s", "rays_per_s", "gflop_per_s"}) {
+    for (const char* key : {"samples_per_s", "rays_per_s", "gflop_per_s", "rows_per_s"}) {
       auto it = run.counters.find(key);
       if (it == run.counters.end()) continue;
       Rates()[name] = it->second.value;
