@@ -23,6 +23,11 @@ DeepDeblurRfOptions ReadDeepDeblurRfOptions(const Json& method_options, const st
   return o;
 }
 
+Json DeepDeblurRfOptionsToJson(const DeepDeblurRfOptions& options) {
+  return {{"cycles", GuideCycleOptionsToJson(options.cycles)},
+          {"guide_weight", options.guide_weight}};
+}
+
 DeepDeblurRfHooks::DeepDeblurRfHooks(const DeepDeblurRfOptions& options,
                                      std::unique_ptr<GuideTargets> targets, Json executors_record)
     : options_(options), targets_(std::move(targets)), executors_record_(std::move(executors_record)) {

@@ -18,6 +18,8 @@ struct DeepDeblurRfOptions {
   void Check() const;
 };
 DeepDeblurRfOptions ReadDeepDeblurRfOptions(const Json& method_options, const std::string& context);
+// The keys ReadDeepDeblurRfOptions reads (without "executors").
+Json DeepDeblurRfOptionsToJson(const DeepDeblurRfOptions& options);
 
 class DeepDeblurRfHooks : public TrainerHooks {
  public:

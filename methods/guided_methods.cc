@@ -36,6 +36,30 @@ std::string ExecutorsFolder(const MethodContext& context, const std::string& met
   return folder;
 }
 
+namespace {
+
+constexpr const char* kOptionsContext = "config.json: method_options";
+
+Json WithExecutors(Json resolved, const Json& given) {
+  resolved["executors"] = given.value("executors", std::string());
+  return resolved;
+}
+
+}  // namespace
+
+Json ResolveDeepDeblurRfOptions(const Json& method_options) {
+  return WithExecutors(
+      DeepDeblurRfOptionsToJson(ReadDeepDeblurRfOptions(method_options, kOptionsContext)),
+      method_options);
+}
+
+Json ResolveWsNerfOptions(const std::string& variant, const Json& method_options) {
+  Json given = method_options;
+  given["variant"] = variant;
+  return WithExecutors(WsNerfOptionsToJson(ReadWsNerfOptions(given, kOptionsContext)),
+                       method_options);
+}
+
 std::shared_ptr<TrainerHooks> MakeDeepDeblurRfHooks(const Scene&, const TrainerOptions&,
                                                     const MethodContext& context) {
   const DeepDeblurRfOptions options =

@@ -19,4 +19,9 @@ std::shared_ptr<TrainerHooks> MakeWsNerfHooks(const std::string& variant, const 
                                               const TrainerOptions& options,
                                               const MethodContext& context);
 
+// The method options as the hooks above read them, every default written out (UserError on an
+// unknown key or a bad value); "executors" is kept as given.
+Json ResolveDeepDeblurRfOptions(const Json& method_options);
+Json ResolveWsNerfOptions(const std::string& variant, const Json& method_options);
+
 }  // namespace wsnerf

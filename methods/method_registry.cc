@@ -34,6 +34,9 @@ MethodInfo WsNerfMethod(const std::string& name, const std::string& variant,
           NoSceneRequirement,
           [variant](const Scene& scene, const TrainerOptions& options, const MethodContext& c) {
             return MakeWsNerfHooks(variant, scene, options, c);
+          },
+          [variant](const Json& method_options) {
+            return ResolveWsNerfOptions(variant, method_options);
           }};
 }
 
@@ -46,7 +49,7 @@ const std::vector<MethodInfo>& Methods() {
          (*trainer)["blur_model"] = false;
          (*trainer)["training_images"] = "blurry";
        },
-       NoSceneRequirement, nullptr},
+       NoSceneRequirement, nullptr, nullptr},
       {"bad-nerf",
        "BAD-NeRF: learned exposure trajectories, n virtual cameras averaged in linear radiance, "
        "reconstruction loss only",
@@ -54,7 +57,7 @@ const std::vector<MethodInfo>& Methods() {
          (*trainer)["blur_model"] = true;
          (*trainer)["training_images"] = "blurry";
        },
-       NoSceneRequirement, nullptr},
+       NoSceneRequirement, nullptr, nullptr},
       {"deblur-nerf",
        "Deblur-NeRF: deformable sparse kernel (per-view embedding + MLP: 5 rays per pixel with "
        "learned pixel and origin offsets, softmax weights, summed in linear radiance); test views "
@@ -64,14 +67,14 @@ const std::vector<MethodInfo>& Methods() {
          (*trainer)["blur_kernel"] = "dsk";
          (*trainer)["training_images"] = "blurry";
        },
-       NoSceneRequirement, nullptr},
+       NoSceneRequirement, nullptr, nullptr},
       {"sharp-oracle",
        "Upper bound: trained on the sharp ground truth of the training views (images_test/)",
        [](Json* trainer, Json*) {
          (*trainer)["blur_model"] = false;
          (*trainer)["training_images"] = "sharp";
        },
-       RequireSharpTrainingGt, nullptr},
+       RequireSharpTrainingGt, nullptr, nullptr},
       {"deepdeblurrf",
        "DeepDeblurRF: field trained on 2D estimates D with 0.8 L1 + 0.2 (1 - SSIM) only; D = N0(B), "
        "refreshed by Ng([B, S]) between the 5 alternation cycles",
@@ -80,7 +83,7 @@ const std::vector<MethodInfo>& Methods() {
          (*trainer)["training_images"] = "blurry";
          (*method_options)["executors"] = "";
        },
-       NoSceneRequirement, MakeDeepDeblurRfHooks},
+       NoSceneRequirement, MakeDeepDeblurRfHooks, ResolveDeepDeblurRfOptions},
       WsNerfMethod("ws-nerf", "full",
                    "WS-NeRF: blur model + world-state controller (DINOv2 + physical observer, Mamba "
                    "memory, gated fusion, MoE guide with texture mask, NR-IQA reward, damping)"),

@@ -36,6 +36,10 @@ struct MethodInfo {
   std::function<std::shared_ptr<TrainerHooks>(const Scene&, const TrainerOptions&,
                                               const MethodContext&)>
       make_hooks;
+  // method_options (after --set) with every option the hooks read at the value they will use,
+  // defaults included, so that config.json and its hash change when a default does (a folder
+  // trained under the old default is then not taken as done). Null: kept as given.
+  std::function<Json(const Json& method_options)> resolve_options;
 };
 
 const std::vector<MethodInfo>& Methods();

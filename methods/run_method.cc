@@ -156,6 +156,9 @@ Json ResolveRunConfig(const RunRequest& request) {
     }
   }
   if (config.contains("evaluation")) CheckEvaluationConfig(&config["evaluation"]);
+  if (method.resolve_options) {
+    config["method_options"] = method.resolve_options(config["method_options"]);
+  }
   const TrainerOptions resolved = OptionsFromConfig(config, "--set");  // types, keys, ranges
   // "auto" precision becomes bf16 or fp32 by CPU: the resolved one is part of the config (and of
   // its hash), so a folder trained in bf16 is not "done" for a machine that would run fp32.

@@ -99,7 +99,9 @@ TEST(RunConfig, MethodsPresetsAndOverridesResolve) {
     EXPECT_EQ(config.at("precision_resolved"), precision);
     // The same precision as auto resolves to: the trainer sections differ ("auto" vs the name),
     // but the resolved precision agrees; the other one differs in the resolved precision too.
-    if (nerf.at("precision_resolved") != precision) EXPECT_NE(ConfigHash(config), ConfigHash(nerf));
+    if (nerf.at("precision_resolved") != precision) {
+      EXPECT_NE(ConfigHash(config), ConfigHash(nerf));
+    }
   }
   // Bad overrides name the key.
   RunRequest typo = SmallRequest(scene, "/tmp/unused");
@@ -144,6 +146,39 @@ TEST(RunConfig, EvaluationSettingsAreOptionalCheckedAndHashed) {
       EXPECT_NE(std::string(e.what()).find("evaluation.niqe_"), std::string::npos) << e.what();
     }
   }
+}
+
+// The guided methods' config.json holds every option their hooks read, defaults included: a
+// default that changes then changes the config hash, so a folder trained under the old default
+// is not taken as done. Setting an option to its default is the same config; another value is
+// not; an unknown key is refused when the config is resolved, before anything trains.
+TEST(RunConfig, GuidedMethodsWriteEveryOptionWithItsDefault) {
+  const std::string scene = PlaneSceneDir("options_config_scene", 0.0);
+  for (const char* method : {"ws-nerf", "ws-nerf/no-mamba", "deepdeblurrf"}) {
+    RunRequest request = SmallRequest(scene, "/tmp/unused");
+    request.method = method;
+    const Json plain = ResolveRunConfig(request);
+    const Json& options = plain.at("method_options");
+    EXPECT_EQ(options.at("executors"), "") << method;
+    ASSERT_TRUE(options.contains("cycles")) << method << ": " << options.dump();
+    const double cycle_weight = options.at("cycles").at("cycle_weights").at(0).get<double>();
+    RunRequest same = request;
+    same.overrides.push_back("method_options.cycles.cycle_weights=[" +
+                             std::to_string(cycle_weight) + ",1,1,1,2]");
+    RunRequest other = request;
+    other.overrides.push_back("method_options.cycles.cycle_weights=[3,1,1,1,2]");
+    EXPECT_EQ(ConfigHash(ResolveRunConfig(same)), ConfigHash(plain)) << method;
+    EXPECT_NE(ConfigHash(ResolveRunConfig(other)), ConfigHash(plain)) << method;
+    RunRequest typo = request;
+    typo.overrides.push_back("method_options.cycels=3");
+    EXPECT_THROW(ResolveRunConfig(typo), UserError) << method;
+  }
+  RunRequest ws = SmallRequest(scene, "/tmp/unused");
+  ws.method = "ws-nerf/no-fusion";
+  const Json resolved = ResolveRunConfig(ws).at("method_options");
+  EXPECT_EQ(resolved.at("variant"), "no-fusion");
+  EXPECT_EQ(resolved.at("reward_crop"), 1.0);
+  EXPECT_EQ(resolved.at("defer_refresh_while_damped"), true);
 }
 
 TEST(RunMethod, WritesResultsLastAndSkipsDoneRuns) {

@@ -1,6 +1,7 @@
 // Kernel benchmarks (SPEC 10): fused vs plain-libtorch reference for the hash encoding and the
 // compositing (forward + backward); the MLPs, the field query and a full render step in float32
-// and in bf16 (mixed_precision.h); the GEMM rates behind them. Every benchmark warms up before it
+// and in bf16 (mixed_precision.h); the GEMM rates behind them; the machine's limits the README
+// compares them with (a large square GEMM, random row reads and adds). Every benchmark warms up before it
 // is timed (a first iteration page-faults every new buffer in) and reports the median of several
 // repetitions. Each prints one JSON line; the ratios are printed after both sides ran.
 
@@ -159,11 +160,14 @@ Precision PrecisionArg(const benchmark::State& state) {
   return state.range(0) == 16 ? Precision::kBFloat16 : Precision::kFloat32;
 }
 
-// The GEMM behind the MLPs: [32768,64] x [64,64] (a hidden layer on a 32k-sample chunk).
+// The GEMM behind the MLPs: [32768,64] x [64,64] (a hidden layer on a 32k-sample chunk);
+// range(1) = 1: a square 1024^3 product instead, the best rate the library reaches here (the
+// machine's limit that the README's table compares the MLPs with).
 void BM_Gemm(benchmark::State& state) {
   at::manual_seed(0);
   const at::ScalarType type = PrecisionArg(state) == Precision::kBFloat16 ? at::kBFloat16 : at::kFloat;
-  const int64_t m = 32768, k = 64, n = 64;
+  const bool square = state.range(1) == 1;
+  const int64_t m = square ? 1024 : 32768, k = square ? 1024 : 64, n = square ? 1024 : 64;
   at::Tensor a = at::randn({m, k}).to(type), b = at::randn({k, n}).to(type);
   at::Tensor c = at::empty({m, n}, type);
   for (auto _ : state) {
@@ -264,8 +268,10 @@ void Register(const char* name, void (*fn)(benchmark::State&), std::vector<int64
 }
 
 void RegisterAll() {
-  Register("gemm_fp32", BM_Gemm, {32});
-  Register("gemm_bf16", BM_Gemm, {16});
+  Register("gemm_fp32", BM_Gemm, {32, 0});
+  Register("gemm_bf16", BM_Gemm, {16, 0});
+  Register("gemm_square_fp32", BM_Gemm, {32, 1});
+  Register("gemm_square_bf16", BM_Gemm, {16, 1});
   Register("hash_encoding_fused", BM_HashEncodingFwdBwd<true>, {0});
   Register("hash_encoding_reference", BM_HashEncodingFwdBwd<false>, {0});
   Register("hash_encoding_quick_fused", BM_HashEncodingFwdBwd<true>, {1});
