@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <list>
 #include <map>
 #include <mutex>
 #include <new>
@@ -40,7 +41,8 @@ class CachingCpuAllocator final : public c10::Allocator {
       // sizes vary, and mapping a new block while a bigger one sits idle only adds memory.
       for (auto it = free_.lower_bound(bytes); it != free_.end() && it->first <= 2 * bytes; ++it) {
         if (it->second.empty()) continue;
-        base = it->second.back();
+        base = it->second.back()->base;
+        lru_.erase(it->second.back());
         it->second.pop_back();
         bytes = it->first;
         stats_.cached_bytes -= bytes;
@@ -78,12 +80,11 @@ class CachingCpuAllocator final : public c10::Allocator {
     std::vector<std::pair<void*, size_t>> release;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      for (auto& [bytes, list] : free_) {
-        for (void* base : list) release.emplace_back(base, bytes);
-        stats_.cached_bytes -= bytes * list.size();
-        stats_.unmapped_blocks += list.size();
-        list.clear();
-      }
+      for (const Cached& c : lru_) release.emplace_back(c.base, c.bytes);
+      stats_.cached_bytes = 0;
+      stats_.unmapped_blocks += lru_.size();
+      lru_.clear();
+      free_.clear();
     }
     for (const auto& [base, bytes] : release) munmap(base, bytes);
   }
@@ -92,35 +93,66 @@ class CachingCpuAllocator final : public c10::Allocator {
   static void Free(void* ptr);
 
   // A raw pointer that is not one of ours came from the fallback (a small raw_allocate).
+  // A freed block always joins the cache (unless it alone exceeds the cap); the blocks freed
+  // longest ago are unmapped while the cache is over its cap. Unmapping the new block instead
+  // let blocks of sizes no longer in use hold the cache for good: after a phase of other sizes
+  // (measured: the field bench's plain-libtorch hash encoding) every later large request was
+  // mapped and unmapped again, and the float32 MLP ran 3.7x slower.
   void Give(void* base) const {
-    size_t bytes = 0;
+    std::vector<std::pair<void*, size_t>> release;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       auto it = live_.find(base);
       if (it != live_.end()) {
-        bytes = it->second;
-        live_.erase(it);
-        stats_.live_bytes -= bytes;
-        if (stats_.cached_bytes + bytes <= options_.max_cached_bytes) {
-          free_[bytes].push_back(base);
-          stats_.cached_bytes += bytes;
-          return;
-        }
-        ++stats_.unmapped_blocks;
+        Recycle(it, &release);
+      } else {
+        release.emplace_back(base, 0);  // the fallback's (size 0: given back to it below)
       }
     }
-    if (bytes == 0) {
-      fallback_->raw_deallocate(base);
-      return;
+    for (const auto& [b, n] : release) {
+      if (n == 0) {
+        fallback_->raw_deallocate(b);
+      } else {
+        munmap(b, n);
+      }
     }
-    munmap(base, bytes);
+  }
+
+  // Under mutex_: the live block `it` joins the cache; what has to be unmapped goes to release.
+  void Recycle(std::unordered_map<void*, size_t>::iterator it,
+               std::vector<std::pair<void*, size_t>>* release) const {
+    void* const base = it->first;
+    const size_t bytes = it->second;
+    live_.erase(it);
+    stats_.live_bytes -= bytes;
+    const size_t before = release->size();
+    if (bytes > options_.max_cached_bytes) {
+      release->emplace_back(base, bytes);
+    } else {
+      free_[bytes].push_back(lru_.insert(lru_.end(), Cached{base, bytes}));
+      stats_.cached_bytes += bytes;
+    }
+    while (stats_.cached_bytes > options_.max_cached_bytes) {
+      const Cached oldest = lru_.front();
+      std::vector<std::list<Cached>::iterator>& same = free_[oldest.bytes];
+      same.erase(std::find(same.begin(), same.end(), lru_.begin()));
+      lru_.pop_front();
+      stats_.cached_bytes -= oldest.bytes;
+      release->emplace_back(oldest.base, oldest.bytes);
+    }
+    stats_.unmapped_blocks += release->size() - before;
   }
 
   const CachingCpuAllocatorOptions options_;
   c10::Allocator* const fallback_;
   mutable std::mutex mutex_;
+  struct Cached {
+    void* base;
+    size_t bytes;
+  };
   mutable std::unordered_map<void*, size_t> live_;
-  mutable std::map<size_t, std::vector<void*>> free_;
+  mutable std::list<Cached> lru_;  // cached blocks, freed longest ago first
+  mutable std::map<size_t, std::vector<std::list<Cached>::iterator>> free_;  // by class
   mutable CachingCpuAllocatorStats stats_;
 };
 

@@ -7,8 +7,8 @@
 // 80 -> 103 MB. Here a large request is rounded up to one of four size classes per octave (at
 // most 25% more), served from a freed block of that class or of one up to twice its size when
 // there is one (a step's sizes vary: mapping while a bigger block idles only adds memory), else
-// mapped fresh; a freed block is kept for reuse while the cache stays under its cap and unmapped
-// otherwise. Blocks never touch glibc's heap, so nothing fragments; small requests go to
+// mapped fresh; a freed block is kept for reuse, and the blocks freed longest ago are unmapped
+// while the cache is over its cap. Blocks never touch glibc's heap, so nothing fragments; small requests go to
 // libtorch's own allocator as before.
 
 #include <cstddef>
@@ -22,7 +22,7 @@ namespace wsnerf {
 struct CachingCpuAllocatorOptions {
   // Requests below this go to libtorch's default allocator (glibc: its bins handle them).
   size_t min_bytes = size_t{1} << 20;
-  // Freed blocks kept for reuse, in bytes; a block freed above it is unmapped.
+  // Freed blocks kept for reuse, in bytes; above it the blocks freed longest ago are unmapped.
   size_t max_cached_bytes = size_t{1} << 30;
   void Check() const;
 };
@@ -30,7 +30,7 @@ struct CachingCpuAllocatorOptions {
 struct CachingCpuAllocatorStats {
   uint64_t mapped_blocks = 0;    // blocks mapped so far
   uint64_t reused_blocks = 0;    // requests served from the cache
-  uint64_t unmapped_blocks = 0;  // freed blocks given back (cache full)
+  uint64_t unmapped_blocks = 0;  // freed blocks given back (over the cap, or released)
   size_t live_bytes = 0;         // in blocks held by tensors now (class sizes)
   size_t cached_bytes = 0;       // in freed blocks kept for reuse
   size_t peak_bytes = 0;         // max of live + cached

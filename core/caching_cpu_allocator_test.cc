@@ -124,6 +124,26 @@ TEST_F(CachingCpuAllocatorTest, FreedBlocksAboveTheCapAreUnmapped) {
   EXPECT_EQ(GetCachingCpuAllocatorStats().cached_bytes, 0u);
 }
 
+// Blocks of a size no longer in use give way to the sizes in use: with the cap full of 4 MB
+// blocks, a loop of 1 MB tensors (too small for a 4 MB block to serve) maps once, not every
+// time (it did before the least recently freed blocks were evicted: 50 mappings here).
+TEST_F(CachingCpuAllocatorTest, StaleBlocksGiveWayToTheSizesInUse) {
+  ReleaseCachedCpuBlocks();
+  {
+    torch::Tensor a = Filled(4 * kMiB, 1.0f), b = Filled(4 * kMiB, 2.0f);
+  }
+  ASSERT_EQ(GetCachingCpuAllocatorStats().cached_bytes, 8 * kMiB);
+  const uint64_t mapped_before = GetCachingCpuAllocatorStats().mapped_blocks;
+  for (int i = 0; i < 50; ++i) {
+    torch::Tensor t = Filled(kMiB, static_cast<float>(i));
+    EXPECT_FLOAT_EQ(t[0].item<float>(), static_cast<float>(i));
+  }
+  const CachingCpuAllocatorStats s = GetCachingCpuAllocatorStats();
+  EXPECT_EQ(s.mapped_blocks - mapped_before, 1u);
+  EXPECT_LE(s.cached_bytes, 8 * kMiB);
+  ReleaseCachedCpuBlocks();
+}
+
 TEST_F(CachingCpuAllocatorTest, StepsOfVaryingSizesStopMappingOnceTheirClassesAreCached) {
   ReleaseCachedCpuBlocks();
   std::mt19937 rng(7);
