@@ -54,7 +54,9 @@ Json TrainPreset(const std::string& name) {
     // The initial rates are 2x the defaults' (grid 1e-2, MLP 1e-2 before): on tuning seeds 100 /
     // 101 every method gained, sharp-oracle +0.34 / +0.31 dB, bad-nerf +0.29 / +0.20, ws-nerf
     // +0.29 / +0.12, deblur-nerf +0.09 / +0.21, deepdeblurrf +0.19 / +0.11, nerf +0.02 / +0.07,
-    // at no cost in time (docs/convergence_study.md section 4).
+    // at no cost in time (docs/convergence_study.md section 4). Reported on generator seed 0:
+    // the main job (sharp-oracle 22.06 -> 22.41, every motion cell +0.04..+0.35) and the
+    // reference matrix's scenes 001-002; not yet on a second reporting generator seed.
     return Json::parse(R"({
       "iterations": 600,
       "sampler": {"patch_size": 16, "num_patches": 2, "scatter_patch_size": 1,
